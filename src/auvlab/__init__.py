@@ -1,0 +1,14 @@
+"""auvlab: REMUS 100 AUV simulation in extreme seas, RL over S-surface control, LLM-enhanced tuning.
+
+The package mirrors the paper's three modules ("Never too Prim to Swim", IROS 2025):
+
+* :mod:`auvlab.sim` — simulation and environment awareness (vehicle, sea, terrain, sensors);
+* :mod:`auvlab.control` and :mod:`auvlab.rl` — RL-based S-surface control and its baselines;
+* :mod:`auvlab.tuning` — LLM-enhanced joint optimisation of reward weights and gains;
+
+with :mod:`auvlab.tasks`/:mod:`auvlab.envs` (the two tasks) and :mod:`auvlab.experiments`
+(Table II, Figs. 3-6) on top.
+"""
+
+__version__ = "0.1.0"
+__all__ = ["__version__"]

@@ -1,0 +1,5 @@
+"""``python -m auvlab`` is the ``auvlab`` command."""
+
+from auvlab.cli import main
+
+main()

@@ -1,0 +1,92 @@
+"""The ``auvlab`` command (typer). The only place that prints, shows progress or exits.
+
+Every :class:`~auvlab.errors.AuvlabError` raised below becomes one line on stderr and exit
+status 2. Subcommands import their modules lazily so that ``auvlab --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable
+from functools import wraps
+from typing import Annotated, Any
+
+import typer
+
+from auvlab.errors import AuvlabError
+
+__all__ = ["app", "main"]
+
+app = typer.Typer(
+    name="auvlab",
+    help="REMUS 100 AUV in extreme seas: simulate, control, train, tune and reproduce the paper.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+bench_app = typer.Typer(help="Benchmarks (JSON with --json; ratios against baselines run alongside).")
+app.add_typer(bench_app, name="bench")
+
+
+def _fail(message: str) -> None:
+    typer.echo(f"auvlab: error: {message}", err=True)
+    raise typer.Exit(code=2)
+
+
+def cli_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """Map auvlab's errors to a one-line message and exit status 2."""
+
+    @wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except AuvlabError as exc:
+            _fail(str(exc))
+
+    return wrapper
+
+
+def _emit(records: list[dict[str, Any]], as_json: bool, title: str) -> None:
+    if as_json:
+        typer.echo(json.dumps(records, indent=2))
+        return
+    typer.echo(title)
+    if not records:
+        return
+    keys = list(records[0])
+    widths = {k: max(len(k), *(len(_fmt(r.get(k))) for r in records)) for k in keys}
+    typer.echo("  ".join(k.ljust(widths[k]) for k in keys))
+    for r in records:
+        typer.echo("  ".join(_fmt(r.get(k)).ljust(widths[k]) for k in keys))
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:,.4g}" if abs(v) < 1e4 else f"{v:,.0f}"
+    return str(v)
+
+
+# --------------------------------------------------------------------------------------------
+# auvlab bench sim
+# --------------------------------------------------------------------------------------------
+@bench_app.command("sim")
+@cli_errors
+def bench_sim(
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list of records.")] = False,
+    quick: Annotated[bool, typer.Option(help="Shorter timing windows (noisier numbers).")] = False,
+) -> None:
+    """Vehicle sub-steps per second (numba and numpy; batch 1 and 1024; waves off and on)."""
+    from auvlab.bench import bench_sim as run
+
+    records = run(quick=quick)
+    _emit(records, as_json, "auvlab bench sim")
+
+
+def main() -> None:
+    """Entry point of the ``auvlab`` console script and ``python -m auvlab``."""
+    try:
+        app()
+    except AuvlabError as exc:  # errors raised outside a decorated command
+        typer.echo(f"auvlab: error: {exc}", err=True)
+        sys.exit(2)

@@ -1,0 +1,1 @@
+"""TD3 training and evaluation over the low-level controllers."""

@@ -1,0 +1,1 @@
+"""The sea: JONSWAP waves, their Airy currents, steady currents and sea-state presets."""

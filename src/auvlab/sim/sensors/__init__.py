@@ -1,0 +1,1 @@
+"""Environment-aware sensors: H-ADCP, sonar, USBL from a USV, depth sensor and IMU."""

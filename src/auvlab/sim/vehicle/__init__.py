@@ -1,0 +1,1 @@
+"""Vehicle models: REMUS 100 after Fossen (2021)."""

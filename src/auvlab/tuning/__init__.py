@@ -1,0 +1,1 @@
+"""LLM-enhanced joint optimisation of reward weights and controller gains (paper Sec. III-C)."""

@@ -1,0 +1,1 @@
+"""Plots, 3D views and animations."""
