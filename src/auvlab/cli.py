@@ -25,7 +25,9 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     add_completion=False,
 )
-bench_app = typer.Typer(help="Benchmarks (JSON with --json; ratios against baselines run alongside).")
+bench_app = typer.Typer(
+    help="Benchmarks (JSON with --json; ratios against baselines run alongside)."
+)
 app.add_typer(bench_app, name="bench")
 
 

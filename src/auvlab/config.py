@@ -39,7 +39,7 @@ def first_error(exc: ValidationError, prefix: str = "") -> ConfigError:
 
 
 def validate(model: type[M], data: dict[str, Any], prefix: str = "") -> M:
-    """Validate ``data`` against ``model``; raise :class:`ConfigError` naming the first bad field."""
+    """Validate ``data`` against ``model``; raise :class:`ConfigError` naming the bad field."""
     try:
         return model.model_validate(data)
     except ValidationError as exc:

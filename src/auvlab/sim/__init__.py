@@ -1,1 +1,4 @@
-"""Simulation and environment awareness (paper Sec. III-A, III-D): vehicle, sea, terrain, sensors."""
+"""Simulation and environment awareness (paper Sec. III-A, III-D).
+
+Vehicle dynamics, sea, terrain and sensors.
+"""
