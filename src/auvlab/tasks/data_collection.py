@@ -1,0 +1,618 @@
+"""3D data collection (paper Sec. IV; its ref. [11]): AUVs serve sensor nodes on the seabed.
+
+Pure, batched task logic; the environment (``auvlab.envs``) moves the vehicles and calls, once
+per RL step, :func:`step` (buffers, service, hovering, targets), :func:`reward_terms` and
+:func:`update_metrics`. All arrays carry a leading batch axis ``n_envs``; positions are NED
+[m] (x north, y east, z down = depth), the area is ``[0, area_x] × [0, area_y]``.
+
+Task rules (FACTS.md, from the authors' demo with its bugs fixed):
+
+* 60 nodes on the seabed, uniform in ``[10, 190]²``; each has a Poisson arrival rate drawn from
+  {4, 6, 9, 12} per second and a buffer of 5000 (initially uniform in [0, 1000)). Arrivals that
+  do not fit a full buffer are lost and counted as an overflow of that node in that step.
+* Each AUV has its own target node (never shared). At reset the AUVs take the most urgent nodes
+  (urgency = rate × buffer / 5000); after a service the best of ``urgency − 0.05 · distance``
+  among the nodes no AUV targets.
+* An AUV that is not hovering serves its target when the 3-D distance is < 18 m. The node's
+  buffer then empties, and the AUV hovers (the environment holds station) for
+  ``⌈Q · fill / R(d)⌉`` s, Q = 2 Mbit for a full buffer, R the acoustic link rate
+  (:mod:`auvlab.tasks.acoustics`). When the hover ends it picks its next target.
+* Reward (paper Eq. (7)): ``R = scale · Σ λ_i R_i`` over the terms of :func:`reward_terms`, with
+  λ in :class:`RewardWeights` (the demo's (4000, 4000, 0.1, 6, 12, 500) / 100).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from pydantic import Field, ValidationInfo, field_validator
+
+from auvlab.config import StrictModel
+from auvlab.errors import SimulationError
+from auvlab.tasks.acoustics import AcousticLinkParams, link_rate
+from auvlab.tasks.energy import EnergyParams
+from auvlab.tasks.metrics import CommonMetrics, common_summary, init_common, update_common
+from auvlab.tasks.rewards import (
+    border_penalty,
+    depth_band_penalty,
+    pairwise_distances,
+    proximity_penalty,
+    weighted_sum,
+)
+
+__all__ = [
+    "SeabedDepthFn",
+    "RewardWeights",
+    "DataCollectionConfig",
+    "NodeField",
+    "DataCollectionState",
+    "DataCollectionEvents",
+    "DataCollectionMetrics",
+    "sample_node_field",
+    "sample_start_positions",
+    "reset",
+    "urgency",
+    "node_distances",
+    "initial_targets",
+    "select_targets",
+    "add_arrivals",
+    "hover_duration",
+    "step",
+    "reward_terms",
+    "reward",
+    "task_features",
+    "init_metrics",
+    "update_metrics",
+    "summary",
+]
+
+SeabedDepthFn = Callable[[NDArray[np.float64]], NDArray[np.float64]]
+"""Seabed depth lookup: horizontal positions (..., 2) [m] -> depth (...) [m, positive down]."""
+
+_MAX_START_DRAWS = 10_000
+
+
+class RewardWeights(StrictModel):
+    """λ of paper Eq. (7) for data collection; field names equal the reward-term names.
+
+    Each term has a fixed sign (see :func:`reward_terms`), so every weight is ≥ 0. Defaults: the
+    demo code, where one weight (4000) served both the distance and the service bonus.
+    """
+
+    waypoint: float = Field(4000.0, ge=0.0, description="distance to target / distance scale")
+    service: float = Field(4000.0, ge=0.0, description="bonus per node served [-]")
+    energy: float = Field(0.1, ge=0.0, description="per W of electrical power")
+    border: float = Field(6.0, ge=0.0, description="per m inside the x/y border margin")
+    depth_band: float = Field(12.0, ge=0.0, description="per m inside the seabed/surface band")
+    collision: float = Field(500.0, ge=0.0, description="per m closer than the safe distance")
+    scale: float = Field(0.01, gt=0.0, description="overall factor (demo: /100)")
+
+
+class DataCollectionConfig(StrictModel):
+    """Constants of the 3D data-collection task (FACTS.md; authors' demo code)."""
+
+    n_auvs: int = Field(2, ge=1, description="number of AUVs")
+    n_nodes: int = Field(60, ge=2, description="number of sensor nodes (> n_auvs)")
+    area_x_m: float = Field(200.0, gt=0.0, description="area extent north [m]")
+    area_y_m: float = Field(200.0, gt=0.0, description="area extent east [m]")
+    node_margin_m: float = Field(10.0, ge=0.0, description="nodes lie this far inside [m]")
+    arrival_rates: tuple[float, ...] = Field(
+        (4.0, 6.0, 9.0, 12.0), min_length=1, description="Poisson rates to draw from [1/s]"
+    )
+    buffer_capacity: float = Field(5000.0, gt=0.0, description="node buffer size [packets]")
+    initial_buffer_max: float = Field(
+        1000.0, ge=0.0, description="initial buffers uniform in [0, this) [packets]"
+    )
+    node_data_mbit: float = Field(2.0, gt=0.0, description="data in a full buffer Q [Mbit]")
+    service_radius_m: float = Field(18.0, gt=0.0, description="R_dc: 3-D serving distance [m]")
+    episode_s: float = Field(1000.0, gt=0.0, description="episode length [s]")
+    rl_step_s: float = Field(1.0, gt=0.0, description="RL decision period [s]")
+    control_step_s: float = Field(0.05, gt=0.0, description="controller/vehicle sub-step [s]")
+    start_altitude_m: float = Field(10.0, gt=0.0, description="AUVs start this high [m]")
+    start_separation_m: float = Field(20.0, ge=0.0, description="min horizontal start gap [m]")
+    start_margin_m: float = Field(10.0, ge=0.0, description="starts lie this far inside [m]")
+    danger_altitude_m: float = Field(10.0, gt=0.0, description="DT threshold (paper) [m]")
+    target_distance_weight: float = Field(
+        0.05, ge=0.0, description="urgency − this × distance picks the next target [1/m]"
+    )
+    distance_scale_m: float = Field(
+        285.6, gt=0.0, description="waypoint term divisor (demo: ‖(200, 200, 39.3)‖) [m]"
+    )
+    safe_distance_m: float = Field(10.0, gt=0.0, description="inter-AUV penalty distance [m]")
+    crash_distance_m: float = Field(5.0, gt=0.0, description="inter-AUV collision metric [m]")
+    border_margin_m: float = Field(15.0, ge=0.0, description="x/y border penalty margin [m]")
+    seabed_band_m: float = Field(10.0, ge=0.0, description="keep this far above the seabed [m]")
+    surface_band_m: float = Field(20.0, ge=0.0, description="keep this far below surface [m]")
+    link: AcousticLinkParams = Field(default_factory=AcousticLinkParams)
+    energy: EnergyParams = Field(default_factory=EnergyParams)
+    weights: RewardWeights = Field(default_factory=RewardWeights)
+
+    @field_validator("n_nodes")
+    @classmethod
+    def _more_nodes_than_auvs(cls, v: int, info: ValidationInfo) -> int:
+        n_auvs = info.data.get("n_auvs")
+        if n_auvs is not None and v <= n_auvs:
+            raise ValueError(f"must exceed n_auvs ({n_auvs}): targets are never shared")
+        return v
+
+    @field_validator("arrival_rates")
+    @classmethod
+    def _positive_rates(cls, v: tuple[float, ...]) -> tuple[float, ...]:
+        if any(r <= 0.0 for r in v):
+            raise ValueError("every rate must be > 0")
+        return v
+
+    @field_validator("node_margin_m", "start_margin_m")
+    @classmethod
+    def _margin_fits(cls, v: float, info: ValidationInfo) -> float:
+        ax, ay = info.data.get("area_x_m"), info.data.get("area_y_m")
+        if ax is not None and ay is not None and 2.0 * v >= min(ax, ay):
+            raise ValueError(f"twice the margin must be below the area size ({min(ax, ay)} m)")
+        return v
+
+    @field_validator("initial_buffer_max")
+    @classmethod
+    def _initial_fits(cls, v: float, info: ValidationInfo) -> float:
+        cap = info.data.get("buffer_capacity")
+        if cap is not None and v > cap:
+            raise ValueError(f"must not exceed buffer_capacity ({cap})")
+        return v
+
+    @field_validator("control_step_s")
+    @classmethod
+    def _divides_rl_step(cls, v: float, info: ValidationInfo) -> float:
+        rl = info.data.get("rl_step_s")
+        if rl is not None:
+            k = round(rl / v)
+            if k < 1 or abs(k * v - rl) > 1e-9 * rl:
+                raise ValueError(f"must divide rl_step_s ({rl} s) a whole number of times")
+        return v
+
+    @property
+    def n_substeps(self) -> int:
+        """Controller sub-steps per RL step (20 by default)."""
+        return round(self.rl_step_s / self.control_step_s)
+
+    @property
+    def n_steps(self) -> int:
+        """RL steps per episode (1000 by default)."""
+        return math.ceil(self.episode_s / self.rl_step_s - 1e-9)
+
+
+@dataclass(frozen=True, slots=True)
+class NodeField:
+    """Sensor nodes of a batch of environments.
+
+    Attributes:
+        positions: (n_envs, n_nodes, 3) NED positions on the seabed [m].
+        rates: (n_envs, n_nodes) Poisson arrival rates [packets/s].
+        buffers: (n_envs, n_nodes) buffer contents [packets], in [0, capacity].
+    """
+
+    positions: NDArray[np.float64]
+    rates: NDArray[np.float64]
+    buffers: NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class DataCollectionState:
+    """Task state (the vehicles' states live in the environment).
+
+    Attributes:
+        nodes: the sensor nodes.
+        targets: (n_envs, n_auvs) int64 index of each AUV's target node; distinct per env.
+        hover_s: (n_envs, n_auvs) hover time left [s]; > 0 means hold station.
+        time_s: (n_envs,) task time [s].
+    """
+
+    nodes: NodeField
+    targets: NDArray[np.int64]
+    hover_s: NDArray[np.float64]
+    time_s: NDArray[np.float64]
+
+    @property
+    def hovering(self) -> NDArray[np.bool_]:
+        """(n_envs, n_auvs) true while the AUV must hold station over its node."""
+        return self.hover_s > 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class DataCollectionEvents:
+    """What happened in one RL step.
+
+    Attributes:
+        served: (n_envs, n_auvs) bool, the AUV started serving its target this step.
+        served_node: (n_envs, n_auvs) int64 index of the node served, −1 if none.
+        link_rate_bps: (n_envs, n_auvs) link rate of the service [bit/s], 0 if none.
+        hover_assigned_s: (n_envs, n_auvs) hover time assigned by the service [s], 0 if none.
+        retargeted: (n_envs, n_auvs) bool, the AUV picked a new target this step.
+        overflows: (n_envs,) int64 nodes whose arrivals did not fit this step.
+    """
+
+    served: NDArray[np.bool_]
+    served_node: NDArray[np.int64]
+    link_rate_bps: NDArray[np.float64]
+    hover_assigned_s: NDArray[np.float64]
+    retargeted: NDArray[np.bool_]
+    overflows: NDArray[np.int64]
+
+
+@dataclass(frozen=True, slots=True)
+class DataCollectionMetrics:
+    """Episode accumulators: the shared ones plus services and overflows.
+
+    Attributes:
+        common: EC, DT, distance, collisions (:class:`~auvlab.tasks.metrics.CommonMetrics`).
+        served: (n_envs, n_auvs) int64 nodes served.
+        overflows: (n_envs,) int64 node-steps with lost arrivals.
+    """
+
+    common: CommonMetrics
+    served: NDArray[np.int64]
+    overflows: NDArray[np.int64]
+
+
+def _uniform_xy(
+    rng: np.random.Generator, shape: tuple[int, ...], cfg: DataCollectionConfig, margin: float
+) -> NDArray[np.float64]:
+    lo = np.array([margin, margin])
+    hi = np.array([cfg.area_x_m - margin, cfg.area_y_m - margin])
+    return lo + (hi - lo) * rng.random((*shape, 2))
+
+
+def sample_node_field(
+    cfg: DataCollectionConfig, rng: np.random.Generator, n_envs: int, seabed_depth: SeabedDepthFn
+) -> NodeField:
+    """Draw node positions (on the seabed), rates and initial buffers for ``n_envs`` envs."""
+    xy = _uniform_xy(rng, (n_envs, cfg.n_nodes), cfg, cfg.node_margin_m)
+    rates = np.asarray(cfg.arrival_rates, dtype=np.float64)[
+        rng.integers(0, len(cfg.arrival_rates), (n_envs, cfg.n_nodes))
+    ]
+    buffers = cfg.initial_buffer_max * rng.random((n_envs, cfg.n_nodes))
+    z = np.asarray(seabed_depth(xy), dtype=np.float64)
+    return NodeField(np.concatenate([xy, z[..., None]], axis=-1), rates, buffers)
+
+
+def sample_start_positions(
+    cfg: DataCollectionConfig, rng: np.random.Generator, n_envs: int, seabed_depth: SeabedDepthFn
+) -> NDArray[np.float64]:
+    """AUV starts: uniform inside the start margin, pairwise ≥ ``start_separation_m`` apart
+    horizontally (rejection per AUV), ``start_altitude_m`` above the seabed.
+
+    Returns:
+        (n_envs, n_auvs, 3) NED positions [m].
+
+    Raises:
+        SimulationError: no separated placement was found (too many AUVs for the area).
+    """
+    xy = np.zeros((n_envs, cfg.n_auvs, 2))
+    for i in range(cfg.n_auvs):
+        todo = np.ones(n_envs, dtype=bool)
+        for _ in range(_MAX_START_DRAWS):
+            cand = _uniform_xy(rng, (n_envs,), cfg, cfg.start_margin_m)
+            if i > 0:
+                gap = np.linalg.norm(xy[:, :i] - cand[:, None], axis=-1).min(axis=-1)
+                ok = gap >= cfg.start_separation_m
+            else:
+                ok = np.ones(n_envs, dtype=bool)
+            take = todo & ok
+            xy[take, i] = cand[take]
+            todo &= ~take
+            if not todo.any():
+                break
+        else:
+            raise SimulationError(
+                f"no start for AUV {i} {cfg.start_separation_m} m from the others after "
+                f"{_MAX_START_DRAWS} draws; lower start_separation_m or n_auvs"
+            )
+    z = np.asarray(seabed_depth(xy), dtype=np.float64) - cfg.start_altitude_m
+    return np.concatenate([xy, z[..., None]], axis=-1)
+
+
+def urgency(cfg: DataCollectionConfig, nodes: NodeField) -> NDArray[np.float64]:
+    """Node urgency ``rate · buffer / capacity`` [packets/s]: (n_envs, n_nodes)."""
+    return nodes.rates * nodes.buffers / cfg.buffer_capacity
+
+
+def node_distances(nodes: NodeField, auv_pos: ArrayLike) -> NDArray[np.float64]:
+    """3-D distances AUV-node: auv_pos (n_envs, n_auvs, 3) -> (n_envs, n_auvs, n_nodes) [m]."""
+    p = np.asarray(auv_pos, dtype=np.float64)
+    diff = p[:, :, None, :] - nodes.positions[:, None, :, :]
+    return np.sqrt(np.einsum("...k,...k->...", diff, diff))
+
+
+def initial_targets(cfg: DataCollectionConfig, nodes: NodeField) -> NDArray[np.int64]:
+    """The ``n_auvs`` most urgent nodes, AUV 0 the most urgent: (n_envs, n_auvs) int64."""
+    order = np.argsort(-urgency(cfg, nodes), axis=-1, kind="stable")
+    return order[:, : cfg.n_auvs].astype(np.int64)
+
+
+def select_targets(
+    cfg: DataCollectionConfig,
+    nodes: NodeField,
+    auv_pos: ArrayLike,
+    targets: ArrayLike,
+    mask: ArrayLike,
+) -> NDArray[np.int64]:
+    """New targets for the AUVs in ``mask``: argmax of ``urgency − w · distance``.
+
+    Nodes that any AUV of the same environment targets (its own included: the node it just
+    served) are excluded; AUVs are handled in index order so that two AUVs choosing in the same
+    step never pick the same node.
+
+    Args:
+        cfg: task constants.
+        nodes: sensor nodes.
+        auv_pos: (n_envs, n_auvs, 3) AUV positions [m].
+        targets: (n_envs, n_auvs) current targets.
+        mask: (n_envs, n_auvs) bool, which AUVs choose.
+
+    Returns:
+        (n_envs, n_auvs) int64 targets (unchanged outside ``mask``).
+    """
+    tgt = np.array(targets, dtype=np.int64, copy=True)
+    mask = np.asarray(mask, dtype=bool)
+    if not mask.any():
+        return tgt
+    score_all = urgency(cfg, nodes)[:, None, :] - cfg.target_distance_weight * node_distances(
+        nodes, auv_pos
+    )
+    rows = np.arange(tgt.shape[0])
+    for i in range(tgt.shape[1]):
+        if not mask[:, i].any():
+            continue
+        score = score_all[:, i, :].copy()
+        np.put_along_axis(score, tgt, -np.inf, axis=-1)
+        best = np.argmax(score, axis=-1)
+        tgt[rows, i] = np.where(mask[:, i], best, tgt[:, i])
+    return tgt
+
+
+def add_arrivals(
+    cfg: DataCollectionConfig, nodes: NodeField, rng: np.random.Generator
+) -> tuple[NodeField, NDArray[np.int64]]:
+    """One RL step of Poisson arrivals (mean ``rate · rl_step_s``), clamped at capacity.
+
+    Returns:
+        The new nodes and (n_envs,) int64 count of nodes whose arrivals did not fit (data lost).
+        (The demo counted every node at capacity, lost data or not.)
+    """
+    new = nodes.buffers + rng.poisson(nodes.rates * cfg.rl_step_s)
+    over = new > cfg.buffer_capacity
+    buffers = np.minimum(new, cfg.buffer_capacity)
+    return (
+        NodeField(nodes.positions, nodes.rates, buffers),
+        over.sum(axis=-1).astype(np.int64),
+    )
+
+
+def hover_duration(
+    cfg: DataCollectionConfig, fill: ArrayLike, distance_m: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Upload time ``⌈Q · fill / R(d)⌉`` [s] and the link rate R(d) [bit/s], any shape.
+
+    Args:
+        cfg: task constants (Q = ``node_data_mbit`` · 1e6 bit for a full buffer).
+        fill: buffer fill in [0, 1].
+        distance_m: AUV-node distance [m].
+    """
+    rate = link_rate(cfg.link, distance_m)
+    bits = cfg.node_data_mbit * 1e6 * np.asarray(fill, dtype=np.float64)
+    return np.ceil(bits / rate), rate
+
+
+def reset(
+    cfg: DataCollectionConfig, rng: np.random.Generator, n_envs: int, seabed_depth: SeabedDepthFn
+) -> tuple[DataCollectionState, NDArray[np.float64]]:
+    """Start ``n_envs`` episodes.
+
+    Draws, in this order, the node field and the AUV starts, then takes the most urgent nodes as
+    targets. The same generator state gives the same episode, bit for bit.
+
+    Returns:
+        The task state and the AUV start positions (n_envs, n_auvs, 3) [m].
+    """
+    nodes = sample_node_field(cfg, rng, n_envs, seabed_depth)
+    start = sample_start_positions(cfg, rng, n_envs, seabed_depth)
+    state = DataCollectionState(
+        nodes=nodes,
+        targets=initial_targets(cfg, nodes),
+        hover_s=np.zeros((n_envs, cfg.n_auvs)),
+        time_s=np.zeros(n_envs),
+    )
+    return state, start
+
+
+def step(
+    cfg: DataCollectionConfig,
+    state: DataCollectionState,
+    rng: np.random.Generator,
+    auv_pos: ArrayLike,
+) -> tuple[DataCollectionState, DataCollectionEvents]:
+    """Advance the task by one RL step, after the vehicles have moved.
+
+    Order: (1) Poisson arrivals; (2) hover timers count down by ``rl_step_s``; (3) every AUV that
+    was not hovering and is < ``service_radius_m`` from its own target serves it: the buffer
+    empties and the AUV hovers for :func:`hover_duration`; (4) AUVs whose hover ended (or whose
+    service needs no hover) pick new targets.
+
+    While ``new_state.hovering`` is true the environment holds the AUV on station over its node
+    (the demo kept driving it with the policy's stale actions) and may skip storing the
+    transition; the buffer of the node being uploaded refills meanwhile.
+
+    Args:
+        cfg: task constants.
+        state: task state at the start of the step.
+        rng: the environment's generator (arrivals).
+        auv_pos: (n_envs, n_auvs, 3) AUV positions at the end of the step [m].
+
+    Returns:
+        The new state and the step's events.
+    """
+    p = np.asarray(auv_pos, dtype=np.float64)
+    nodes, overflows = add_arrivals(cfg, state.nodes, rng)
+    was_hovering = state.hover_s > 0.0
+    hover_s = np.maximum(state.hover_s - cfg.rl_step_s, 0.0)
+    finished = was_hovering & (hover_s <= 0.0)
+
+    rows = np.arange(p.shape[0])[:, None]
+    diff = p - nodes.positions[rows, state.targets]
+    dist = np.sqrt(np.einsum("...k,...k->...", diff, diff))
+    served = ~was_hovering & (dist < cfg.service_radius_m)
+
+    duration = np.zeros_like(dist)
+    rate = np.zeros_like(dist)
+    if served.any():  # the link budget is only needed when a service starts
+        fill = nodes.buffers[rows, state.targets] / cfg.buffer_capacity
+        d_all, r_all = hover_duration(cfg, fill, dist)
+        duration = np.where(served, d_all, 0.0)
+        rate = np.where(served, r_all, 0.0)
+        hover_s = np.where(served, duration, hover_s)
+        buffers = nodes.buffers.copy()
+        env_idx, auv_idx = np.nonzero(served)
+        buffers[env_idx, state.targets[env_idx, auv_idx]] = 0.0
+        nodes = NodeField(nodes.positions, nodes.rates, buffers)
+
+    retarget = finished | (served & (hover_s <= 0.0))
+    targets = select_targets(cfg, nodes, p, state.targets, retarget)
+    new_state = DataCollectionState(nodes, targets, hover_s, state.time_s + cfg.rl_step_s)
+    events = DataCollectionEvents(
+        served=served,
+        served_node=np.where(served, state.targets, -1).astype(np.int64),
+        link_rate_bps=rate,
+        hover_assigned_s=duration,
+        retargeted=retarget,
+        overflows=overflows,
+    )
+    return new_state, events
+
+
+def reward_terms(
+    cfg: DataCollectionConfig,
+    state: DataCollectionState,
+    events: DataCollectionEvents,
+    auv_pos: ArrayLike,
+    seabed_depth_m: ArrayLike,
+    power_w: ArrayLike,
+) -> dict[str, NDArray[np.float64]]:
+    """Unweighted reward terms R_i of paper Eq. (7), each (n_envs, n_auvs).
+
+    Args:
+        cfg: task constants.
+        state: task state after :func:`step` (its targets are the current goals).
+        events: the events :func:`step` returned.
+        auv_pos: (n_envs, n_auvs, 3) AUV positions at the end of the step [m].
+        seabed_depth_m: (n_envs, n_auvs) seabed depth under each AUV [m].
+        power_w: (n_envs, n_auvs) mean electrical power over the step [W].
+
+    Returns:
+        ``waypoint`` = −‖p − p_target‖ / distance_scale [-];
+        ``service`` = 1 if the AUV served a node this step [-];
+        ``energy`` = −P [W];
+        ``border`` = :func:`~auvlab.tasks.rewards.border_penalty` with ``border_margin_m`` [m];
+        ``depth_band`` = :func:`~auvlab.tasks.rewards.depth_band_penalty` (10 m above the
+        seabed, 20 m below the surface) [m];
+        ``collision`` = :func:`~auvlab.tasks.rewards.proximity_penalty` with
+        ``safe_distance_m`` [m].
+    """
+    p = np.asarray(auv_pos, dtype=np.float64)
+    diff = p - state.nodes.positions[np.arange(p.shape[0])[:, None], state.targets]
+    return {
+        "waypoint": -np.sqrt(np.einsum("...k,...k->...", diff, diff)) / cfg.distance_scale_m,
+        "service": events.served.astype(np.float64),
+        "energy": -np.asarray(power_w, dtype=np.float64) + np.zeros(p.shape[:2]),
+        "border": border_penalty(
+            p[..., :2], (0.0, 0.0), (cfg.area_x_m, cfg.area_y_m), cfg.border_margin_m
+        ),
+        "depth_band": depth_band_penalty(
+            p[..., 2], seabed_depth_m, cfg.seabed_band_m, cfg.surface_band_m
+        ),
+        "collision": proximity_penalty(p, cfg.safe_distance_m),
+    }
+
+
+def reward(cfg: DataCollectionConfig, terms: dict[str, NDArray[np.float64]]) -> NDArray[np.float64]:
+    """Paper Eq. (7): ``scale · Σ λ_i R_i`` with ``cfg.weights``: (n_envs, n_auvs)."""
+    return weighted_sum(terms, cfg.weights)
+
+
+def task_features(
+    cfg: DataCollectionConfig, state: DataCollectionState, events: DataCollectionEvents
+) -> NDArray[np.float64]:
+    """o_task of paper Eq. (5) besides the other AUVs' offsets: (n_envs, n_auvs, 3) in [-1, 1].
+
+    ``[2 · fill(target) − 1, +1 if hovering else −1, 2 · overflows / n_nodes − 1]`` (the demo fed
+    its FX flag and N_DO / 60 here).
+    """
+    rows = np.arange(state.targets.shape[0])[:, None]
+    fill = state.nodes.buffers[rows, state.targets] / cfg.buffer_capacity
+    hover = np.where(state.hovering, 1.0, -1.0)
+    over = np.broadcast_to((2.0 * events.overflows / cfg.n_nodes - 1.0)[:, None], fill.shape)
+    return np.stack([2.0 * fill - 1.0, hover, over], axis=-1)
+
+
+def init_metrics(n_envs: int, n_auvs: int) -> DataCollectionMetrics:
+    """Zeroed episode accumulators."""
+    return DataCollectionMetrics(
+        common=init_common(n_envs, n_auvs),
+        served=np.zeros((n_envs, n_auvs), dtype=np.int64),
+        overflows=np.zeros(n_envs, dtype=np.int64),
+    )
+
+
+def update_metrics(
+    cfg: DataCollectionConfig,
+    m: DataCollectionMetrics,
+    events: DataCollectionEvents,
+    *,
+    power_w: ArrayLike,
+    altitude_m: ArrayLike,
+    positions: ArrayLike,
+) -> DataCollectionMetrics:
+    """Add one RL step.
+
+    Args:
+        cfg: task constants; the sub-step duration is ``rl_step_s / K``.
+        m: accumulators so far.
+        events: the step's events.
+        power_w: (n_envs, n_auvs, K) power at each sub-step [W].
+        altitude_m: (n_envs, n_auvs, K) altitude at each sub-step [m].
+        positions: (n_envs, n_auvs, K + 1, 3) positions, the step's start first [m].
+
+    A collision is an AUV within ``crash_distance_m`` of another at any sub-step.
+    """
+    pos = np.asarray(positions, dtype=np.float64)
+    d = pairwise_distances(np.moveaxis(pos[:, :, 1:], 2, 1))  # (n_envs, K, n, n)
+    d = np.where(np.eye(d.shape[-1], dtype=bool), np.inf, d)
+    collided = (d < cfg.crash_distance_m).any(axis=(1, 3))
+    dt = cfg.rl_step_s / np.asarray(power_w).shape[-1]
+    return DataCollectionMetrics(
+        common=update_common(
+            m.common,
+            dt_s=dt,
+            power_w=power_w,
+            altitude_m=altitude_m,
+            positions=pos,
+            collided=collided,
+            danger_altitude_m=cfg.danger_altitude_m,
+        ),
+        served=m.served + events.served.astype(np.int64),
+        overflows=m.overflows + events.overflows,
+    )
+
+
+def summary(m: DataCollectionMetrics) -> dict[str, NDArray[np.float64]]:
+    """Per-environment episode metrics, each (n_envs,).
+
+    Returns:
+        ``ssn`` (nodes served, summed over AUVs), ``ec_w``, ``dt_s``, ``distance_m``,
+        ``collisions`` (see :func:`~auvlab.tasks.metrics.common_summary`), ``overflows``.
+    """
+    out = {"ssn": m.served.sum(axis=-1).astype(np.float64)}
+    out.update(common_summary(m.common))
+    out["overflows"] = m.overflows.astype(np.float64)
+    return out

@@ -1,0 +1,59 @@
+"""Shared episode metrics: DT counts sub-steps exactly, EC is mean power, distance adds up."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from auvlab.tasks.energy import EnergyParams, drag_fit_power
+from auvlab.tasks.metrics import common_summary, danger_time, init_common, update_common
+
+
+def test_danger_time_counts_exactly_the_substeps_below_10_m() -> None:
+    alt = np.full((1, 2, 20), 12.0)
+    alt[0, 0, [3, 4, 5]] = 9.99
+    alt[0, 0, 6] = 10.0  # exactly 10 m is not below 10 m
+    alt[0, 1, :] = 0.5
+    dt = danger_time(alt, 0.05, 10.0)
+    np.testing.assert_array_equal(np.round(dt / 0.05), [[3, 20]])
+    np.testing.assert_allclose(dt, [[0.15, 1.0]], rtol=1e-12)
+
+
+def _run(
+    steps: int, speed: float, alt_fn: Callable[[int, int], np.ndarray]
+) -> dict[str, np.ndarray]:
+    k, dt = 20, 0.05
+    m = init_common(1, 1)
+    x = 0.0
+    for s in range(steps):
+        xs = x + speed * dt * np.arange(k + 1)
+        pos = np.zeros((1, 1, k + 1, 3))
+        pos[..., 0] = xs
+        power = np.broadcast_to(drag_fit_power(EnergyParams(), speed), (1, 1, k))
+        m = update_common(
+            m, dt_s=dt, power_w=power, altitude_m=alt_fn(s, k), positions=pos,
+            collided=np.array([[s == 3]]), danger_altitude_m=10.0,
+        )
+        x = xs[-1]
+    return common_summary(m)
+
+
+def test_ec_at_constant_1_5_mps_and_distance() -> None:
+    out = _run(50, 1.5, lambda s, k: np.full((1, 1, k), 20.0))
+    assert out["ec_w"][0] == pytest.approx(111.0, abs=0.5)
+    assert out["distance_m"][0] == pytest.approx(75.0)
+    assert out["dt_s"][0] == 0.0
+    assert out["collisions"][0] == 1.0
+
+
+def test_dt_over_an_episode() -> None:
+    # step s has s % 4 sub-steps below 10 m: 10 steps -> (0+1+2+3)*2 + 0+1 = 13 sub-steps
+    def alt(s: int, k: int) -> np.ndarray:
+        a = np.full((1, 1, k), 30.0)
+        a[..., : s % 4] = 5.0
+        return a
+
+    out = _run(10, 1.0, alt)
+    assert out["dt_s"][0] == pytest.approx(13 * 0.05)
