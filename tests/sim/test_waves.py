@@ -1,0 +1,193 @@
+"""JONSWAP components, dispersion, Airy velocity and its depth factor (paper Eqs. (2)-(5))."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from auvlab.errors import ConfigError
+from auvlab.sim.sea.waves import (
+    WaveConfig,
+    WaveField,
+    dispersion_residual,
+    jonswap,
+    make_wave_field,
+    solve_dispersion,
+    spectrum_m0,
+    spreading,
+)
+
+
+def test_jonswap_peak_and_table_i_values() -> None:
+    f = np.linspace(0.03, 0.5, 20001)
+    s = jonswap(f)
+    assert f[np.argmax(s)] == pytest.approx(0.1, abs=2e-4)
+    # closed form at the peak: alpha g^2 (2 pi)^-4 f_p^-5 e^{-5/4} gamma
+    peak = 0.01 * 9.81**2 / (2 * np.pi) ** 4 / 0.1**5 * np.exp(-1.25) * 3.3
+    assert jonswap(np.array([0.1]))[0] == pytest.approx(peak, rel=1e-12)
+
+
+def test_spreading_normalised() -> None:
+    th = np.linspace(-np.pi, np.pi, 200001)
+    assert np.trapezoid(spreading(th, 0.3), th) == pytest.approx(1.0, abs=1e-6)
+    assert spreading(np.array([0.3 + np.pi / 2 + 0.1]), 0.3)[0] == 0.0
+
+
+@pytest.mark.parametrize("h", [5.0, 40.0, 500.0])
+def test_dispersion_residual(h: float) -> None:
+    omega = 2 * np.pi * np.linspace(0.01, 2.0, 500)
+    k = solve_dispersion(omega, h)
+    assert dispersion_residual(k, omega, h).max() < 1e-10
+    assert np.all(k > 0)
+
+
+def test_dispersion_limits() -> None:
+    w = np.array([3.0])
+    assert solve_dispersion(w, 1000.0)[0] == pytest.approx(9.0 / 9.81, rel=1e-12)  # deep
+    w = np.array([0.01])
+    assert solve_dispersion(w, 10.0)[0] == pytest.approx(0.01 / np.sqrt(9.81 * 10), rel=1e-4)
+
+
+def test_hs_from_components_matches_spectrum() -> None:
+    cfg = WaveConfig()
+    hs_spec = 4 * np.sqrt(spectrum_m0(cfg))
+    assert hs_spec == pytest.approx(5.49, abs=0.02)
+    for seed in range(3):
+        w = make_wave_field(cfg, 45.0, np.random.default_rng(seed))
+        assert w.significant_height() == pytest.approx(hs_spec, rel=0.02)
+        assert w.n == 100
+
+
+def test_hs_from_sampled_elevation() -> None:
+    w = make_wave_field(WaveConfig(), 45.0, np.random.default_rng(1))
+    rng = np.random.default_rng(2)
+    xy = np.column_stack([rng.uniform(-1e4, 1e4, 20000), rng.uniform(-1e4, 1e4, 20000)])
+    eta = w.elevation(xy, 3.0)
+    assert 4 * eta.std() == pytest.approx(w.significant_height(), rel=0.05)
+
+
+def test_components_in_bins_and_jittered() -> None:
+    cfg = WaveConfig()
+    w = make_wave_field(cfg, 45.0, np.random.default_rng(0))
+    edges = np.linspace(cfg.f_min, cfg.f_max, cfg.n_freq + 1)
+    fb = w.freq.reshape(cfg.n_freq, cfg.n_dir)
+    assert np.all(fb >= edges[:-1, None]) and np.all(fb <= edges[1:, None])
+    assert np.unique(w.freq).size == w.n  # no shared grid
+    assert dispersion_residual(w.k, w.omega, 45.0).max() < 1e-10
+    fixed = make_wave_field(cfg.model_copy(update={"jitter": False}), 45.0,
+                            np.random.default_rng(0))
+    assert np.allclose(fixed.freq.reshape(10, 10), 0.5 * (edges[:-1] + edges[1:])[:, None])
+
+
+def test_reproducible_by_seed_and_differs_between_seeds() -> None:
+    cfg = WaveConfig()
+    a = make_wave_field(cfg, 45.0, np.random.default_rng(7))
+    b = make_wave_field(cfg, 45.0, np.random.default_rng(7))
+    c = make_wave_field(cfg, 45.0, np.random.default_rng(8))
+    pos = np.array([[10.0, 20.0, 5.0], [100.0, 50.0, 30.0]])
+    assert np.array_equal(a.velocity(pos, 12.0), b.velocity(pos, 12.0))
+    assert not np.allclose(a.velocity(pos, 12.0), c.velocity(pos, 12.0))
+    fixed = cfg.model_copy(update={"seed": 3})
+    d = make_wave_field(fixed, 45.0, np.random.default_rng(1))
+    e = make_wave_field(fixed, 45.0, np.random.default_rng(2))
+    assert np.array_equal(d.phase, e.phase)
+
+
+def test_velocity_depth_decay_exact() -> None:
+    h = 40.0
+    k = solve_dispersion(np.array([2 * np.pi * 0.12]), h)
+    w = WaveField(freq=np.array([0.12]), omega=np.array([2 * np.pi * 0.12]), k=k,
+                  theta=np.array([0.4]), amp=np.array([1.5]), phase=np.array([0.0]), h=h)
+    z = np.linspace(0.0, h, 41)
+    pos = np.column_stack([np.zeros_like(z), np.zeros_like(z), z])
+    v = w.velocity(pos, 0.0)  # phase 0: cos = 1
+    expected = 1.5 * w.omega[0] * np.cosh(k[0] * (h - z)) / np.sinh(k[0] * h)
+    assert np.allclose(np.hypot(v[:, 0], v[:, 1]), expected, rtol=1e-13, atol=0)
+    assert np.allclose(v[:, 1] / v[:, 0], np.tan(0.4), rtol=1e-12)
+    assert np.all(v[:, 2] == 0.0)
+    # clamped outside the water column
+    out = w.velocity(np.array([[0.0, 0.0, -3.0], [0.0, 0.0, h + 9.0]]), 0.0)
+    assert np.allclose(out, v[[0, -1]], rtol=1e-14)
+
+
+def test_velocity_multicomponent_depth_factor_and_direction() -> None:
+    w = make_wave_field(WaveConfig(mean_direction_deg=90.0), 45.0, np.random.default_rng(0))
+    assert np.abs(np.mean(np.cos(w.theta) * w.amp)) < 1e-12  # symmetric about east
+    f = w.depth_factor(np.array([0.0, 20.0]))
+    assert np.allclose(f[0], 1 / np.tanh(w.k * 45.0), rtol=1e-13)
+    assert np.allclose(f[1], np.cosh(w.k * 25.0) / np.sinh(w.k * 45.0), rtol=1e-13)
+
+
+def test_velocity_rms_matches_samples() -> None:
+    w = make_wave_field(WaveConfig(), 40.0, np.random.default_rng(4))
+    rng = np.random.default_rng(5)
+    n = 20000
+    pos = np.column_stack([rng.uniform(-5e3, 5e3, n), rng.uniform(-5e3, 5e3, n), np.full(n, 10.0)])
+    v = w.velocity(pos, 0.0)
+    assert np.sqrt(np.mean(np.sum(v**2, axis=1))) == pytest.approx(w.velocity_rms(10.0), rel=0.05)
+
+
+def test_hold_error_bound_holds() -> None:
+    w = make_wave_field(WaveConfig(), 45.0, np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    p = np.column_stack([rng.uniform(0, 200, 200), rng.uniform(0, 200, 200), np.full(200, 2.0)])
+    dt, speed = 0.5, 2.0
+    step = np.array([speed * dt, 0.0, 0.0])
+    err = np.abs(w.velocity(p + step, 10.0 + dt) - w.velocity(p, 10.0)).max()
+    assert err <= w.hold_error_bound(dt, speed)
+
+
+def test_config_errors() -> None:
+    with pytest.raises(ValueError):
+        WaveConfig(f_min=0.3, f_max=0.2)
+    with pytest.raises(ConfigError, match="seed"):
+        make_wave_field(WaveConfig(), 45.0, None)
+
+
+# --- numba kernels equal the numpy path ---------------------------------------------------------
+
+def _sheared_sea(seed: int, n_freq: int = 10, n_dir: int = 10):
+    from auvlab.sim.sea.states import SeaConfig, build_sea
+
+    cfg = SeaConfig(waves={"n_freq": n_freq, "n_dir": n_dir, "mean_direction_deg": 25.0},
+                    current={"speed": 0.3, "direction_deg": 120.0, "bottom_ratio": 0.4})
+    return build_sea(cfg, 43.0, np.random.default_rng(seed))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_numba_batch_equals_numpy(seed: int) -> None:
+    sea = _sheared_sea(seed)
+    rng = np.random.default_rng(seed + 10)
+    pos = np.column_stack([rng.uniform(-50, 400, 2000), rng.uniform(-50, 400, 2000),
+                           rng.uniform(-3.0, 60.0, 2000)])
+    for t in (0.0, 0.05, 17.3, 99.95):
+        ref = sea.water_velocity(pos, t)
+        assert np.abs(sea.water_velocity_fast(pos, t) - ref).max() < 1e-12
+    # a 1000-s episode: phases reach ~2e3 rad, whose float64 rounding alone is ~2e-13 rad
+    ref = sea.water_velocity(pos, 999.95)
+    assert np.abs(sea.water_velocity_fast(pos, 999.95) - ref).max() < 1e-11
+
+
+def test_numba_point_equals_numpy_and_odd_sizes() -> None:
+    from auvlab.sim.sea.kernels import water_velocity_point
+
+    for nf, nd in ((1, 1), (3, 7), (13, 5)):
+        sea = _sheared_sea(3, nf, nd)
+        p = np.array([[12.0, -7.0, 8.5]])
+        ref = sea.water_velocity(p, 4.2)[0]
+        got = water_velocity_point(sea.packed, 12.0, -7.0, 8.5, 4.2)
+        assert np.abs(np.array(got) - ref).max() < 1e-12
+
+
+def test_pack_layout() -> None:
+    from auvlab.sim.sea import kernels as K
+
+    sea = _sheared_sea(0)
+    w = sea.waves
+    n = w.n
+    assert sea.packed.shape == (K.HEADER + K.N_ROWS * n,)
+    assert sea.packed[0] == n and sea.packed[1] == sea.h
+    row = sea.packed[K.HEADER + K.ROW_K * n: K.HEADER + (K.ROW_K + 1) * n]
+    assert np.array_equal(row, w.k)
+    row = sea.packed[K.HEADER + K.ROW_W * n: K.HEADER + (K.ROW_W + 1) * n]
+    assert np.array_equal(row, w.omega)
