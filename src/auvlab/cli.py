@@ -10,6 +10,7 @@ import json
 import sys
 from collections.abc import Callable
 from functools import wraps
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
@@ -83,6 +84,49 @@ def bench_sim(
 
     records = run(quick=quick)
     _emit(records, as_json, "auvlab bench sim")
+
+
+# --------------------------------------------------------------------------------------------
+# auvlab track
+# --------------------------------------------------------------------------------------------
+def _csv(value: str) -> list[str]:
+    return [v.strip() for v in value.split(",") if v.strip()]
+
+
+@app.command("track")
+@cli_errors
+def track(
+    controllers: Annotated[
+        str, typer.Option(help="Comma-separated: s-surface,pid,pvs,pvs-paper")
+    ] = "s-surface,pid,pvs",
+    sea: Annotated[str, typer.Option(help="Comma-separated presets: calm,es,ves")] = "calm,es,ves",
+    out: Annotated[Path, typer.Option(help="Output folder")] = Path("tracking"),
+    duration: Annotated[float, typer.Option(help="Seconds of reference (<= 400)")] = 400.0,
+    seed: Annotated[int, typer.Option(help="Seed of the sea and the sensor noise")] = 0,
+) -> None:
+    """Reference tracking (paper Figs. 4-5): writes OUT/tracking.json and OUT/tracking_<sea>.png."""
+    from auvlab.experiments.tracking import run_tracking
+
+    doc = run_tracking(_csv(controllers), _csv(sea), out, duration=duration, seed=seed)
+    typer.echo(json.dumps(doc["ranking"], indent=2))
+
+
+# --------------------------------------------------------------------------------------------
+# auvlab render
+# --------------------------------------------------------------------------------------------
+@app.command("render")
+@cli_errors
+def render_cmd(
+    run: Annotated[Path, typer.Argument(help="Episode .npz, or a run folder holding episode.npz.")],
+    fmt: Annotated[str, typer.Option("--format", "-f", help="html | png | gif | mp4")] = "html",
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Output file (default: beside the record).")
+    ] = None,
+) -> None:
+    """Render a recorded episode: interactive 3D HTML, Fig. 6-style PNG, GIF or MP4 (ffmpeg)."""
+    from auvlab.viz.render import render
+
+    typer.echo(str(render(run, fmt, out)))
 
 
 def main() -> None:

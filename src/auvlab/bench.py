@@ -1,0 +1,220 @@
+"""Benchmarks behind ``auvlab bench sim [--json]``.
+
+Each benchmark case is a function ``case(settings) -> list[record]`` registered in
+:data:`SIM_CASES` with :func:`sim_case`; :func:`bench_sim` runs them in order and adds to every
+record its speed ratio against the PVS-style baseline measured in the same run. To add a case
+(waves on, controller cost, ...), write a function below the existing ones and decorate it::
+
+    @sim_case("waves")
+    def _waves(s: BenchSettings) -> list[dict[str, Any]]:
+        ...
+        return [record("dynamics+waves", batch=1024, backend="numba", waves=True,
+                       vehicle_substeps_per_s=rate)]
+
+Every record holds at least ``case`` (str), ``batch`` (int), ``waves`` (bool), ``backend``
+(``"numba"`` or ``"numpy"``) and ``vehicle_substeps_per_s`` (float); extra keys are welcome.
+Timings are the best of ``settings.repeats`` windows of ``settings.min_time`` seconds each, after
+a warm-up call that compiles the kernels (numba caches them on disk).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "BenchSettings",
+    "SIM_CASES",
+    "sim_case",
+    "record",
+    "best_rate",
+    "bench_sim",
+    "PVS_MEASURED_CALLS_PER_S",
+]
+
+#: PVS ``remus100.dynamics`` + ``attitudeEuler`` on the project's 2-core machine (FACTS.md,
+#: research/speed-limit.md): the figure the issue's ">= 150x / >= 1500x PVS" goals refer to.
+PVS_MEASURED_CALLS_PER_S = 13_400.0
+
+
+@dataclass(frozen=True, slots=True)
+class BenchSettings:
+    """How long to time each measurement.
+
+    Attributes:
+        quick: shorter windows and fewer sizes (noisier numbers; what the tests run).
+        min_time: length of one timing window [s].
+        repeats: windows per measurement; the best is reported.
+        batches: batch sizes of the throughput cases.
+    """
+
+    quick: bool
+    min_time: float
+    repeats: int
+    batches: tuple[int, ...]
+
+    @classmethod
+    def make(cls, quick: bool) -> BenchSettings:
+        """Settings for a quick (about 10 s) or a full (about a minute) run."""
+        if quick:
+            return cls(quick=True, min_time=0.05, repeats=2, batches=(1, 1024))
+        return cls(quick=False, min_time=0.5, repeats=5, batches=(1, 64, 1024))
+
+
+SimCase = Callable[[BenchSettings], list[dict[str, Any]]]
+
+#: Registered cases of :func:`bench_sim`, run in insertion order.
+SIM_CASES: dict[str, SimCase] = {}
+
+
+def sim_case(name: str) -> Callable[[SimCase], SimCase]:
+    """Register a benchmark case under ``name`` (decorator)."""
+
+    def deco(fn: SimCase) -> SimCase:
+        SIM_CASES[name] = fn
+        return fn
+
+    return deco
+
+
+def record(case: str, *, batch: int, backend: str, vehicle_substeps_per_s: float,
+           waves: bool = False, **extra: Any) -> dict[str, Any]:
+    """A benchmark record with the fields every consumer can rely on, then ``extra``."""
+    return {"case": case, "batch": int(batch), "waves": bool(waves), "backend": backend,
+            "vehicle_substeps_per_s": float(vehicle_substeps_per_s), **extra}
+
+
+def best_rate(fn: Callable[[], object], work_per_call: float, s: BenchSettings) -> float:
+    """Best throughput of ``fn`` in work units per second over ``s.repeats`` windows."""
+    fn()  # warm-up: compile, fill caches
+    best = 0.0
+    for _ in range(s.repeats):
+        calls = 0
+        t0 = time.perf_counter()
+        while True:
+            fn()
+            calls += 1
+            el = time.perf_counter() - t0
+            if el >= s.min_time:
+                break
+        best = max(best, calls * work_per_call / el)
+    return best
+
+
+# --------------------------------------------------------------------------------------------
+# cases
+# --------------------------------------------------------------------------------------------
+@sim_case("pvs_compat_call")
+def _pvs_baseline(s: BenchSettings) -> list[dict[str, Any]]:
+    """Baseline: PVS's per-step call pattern, one vehicle, ``dynamics`` + ``attitudeEuler``.
+
+    Runs :mod:`auvlab.pvs_compat` (auvlab's numpy model, batch of one), since PVS itself is not a
+    dependency; PVS measured on the project machine: :data:`PVS_MEASURED_CALLS_PER_S`.
+    """
+    from auvlab.pvs_compat import attitude_euler, dynamics
+
+    eta = np.array([0.0, 0.0, 10.0, 0.0, 0.0, 0.0])
+    nu = np.array([1.5, 0.0, 0.0, 0.0, 0.0, 0.0])
+    ua = np.array([0.0, 0.0, 1000.0])
+    uc = np.array([0.1, -0.05, 1200.0])
+
+    def call() -> None:
+        n1, _ = dynamics(eta, nu, ua, uc, 0.05, 0.5, 0.3)
+        attitude_euler(eta, n1, 0.05)
+
+    rate = best_rate(call, 1.0, s)
+    return [record("pvs_compat_call", batch=1, backend="numpy", vehicle_substeps_per_s=rate,
+                   n_sub=1, threads=1, integrator="euler")]
+
+
+def _dynamics_inputs(batch: int) -> tuple[Any, np.ndarray, np.ndarray]:
+    from auvlab.sim.vehicle.remus100 import VehicleState
+
+    rng = np.random.default_rng(0)
+    eta = np.zeros((batch, 6))
+    eta[:, 2] = rng.uniform(10.0, 30.0, batch)
+    eta[:, 5] = rng.uniform(-np.pi, np.pi, batch)
+    nu = np.zeros((batch, 6))
+    nu[:, 0] = 1.5
+    state = VehicleState.create(eta, nu, np.tile([0.0, 0.0, 1000.0], (batch, 1)))
+    uc = np.column_stack([rng.uniform(-0.2, 0.2, batch), rng.uniform(-0.1, 0.1, batch),
+                          rng.uniform(800.0, 1525.0, batch)])
+    vw = np.column_stack([rng.uniform(-1.0, 1.0, (batch, 2)), np.zeros(batch)])
+    return state, uc, vw
+
+
+@sim_case("dynamics")
+def _dynamics(s: BenchSettings) -> list[dict[str, Any]]:
+    """Vehicle sub-steps/s through :func:`auvlab.sim.vehicle.remus100.step`, waves off.
+
+    ``n_sub = 20`` sub-steps of 0.05 s per call: one 1 s RL step of the paper per call.
+    """
+    import numba
+
+    from auvlab.sim.vehicle.remus100 import SERIAL_BELOW, Remus100Params, VehicleConfig, step
+
+    out = []
+    n_sub = 20
+    for integrator in ("euler", "rk4"):
+        params = Remus100Params(config=VehicleConfig(integrator=integrator))
+        for backend in ("numba", "numpy"):
+            if integrator == "rk4" and (backend == "numpy" or s.quick):
+                continue
+            for batch in s.batches:
+                state, uc, vw = _dynamics_inputs(batch)
+                rate = best_rate(lambda pa=params, st=state, u=uc, w=vw, b=backend: step(
+                    pa, st, u, w, n_sub=n_sub, backend=b), batch * n_sub, s)
+                threads = (numba.get_num_threads() if backend == "numba"
+                           and batch >= SERIAL_BELOW else 1)
+                out.append(record("dynamics" if integrator == "euler" else "dynamics_rk4",
+                                  batch=batch, backend=backend, vehicle_substeps_per_s=rate,
+                                  n_sub=n_sub, threads=threads, integrator=integrator))
+    return out
+
+
+@sim_case("top_speed")
+def _top_speed(s: BenchSettings) -> list[dict[str, Any]]:
+    """Sanity figure: still-water speed after 120 s at 1525 rpm (default config)."""
+    from auvlab.sim.vehicle.remus100 import Remus100Params, VehicleState, step
+
+    params = Remus100Params()
+    start = VehicleState.zeros(1, depth=20.0)
+    n = round(120.0 / params.config.dt)
+    step(params, start, [0.0, 0.0, 1525.0], n_sub=1)  # compile
+    t0 = time.perf_counter()
+    end = step(params, start, [0.0, 0.0, 1525.0], n_sub=n)
+    el = time.perf_counter() - t0
+    speed = float(np.linalg.norm(end.nu[0, :3]))
+    return [record("top_speed_1525rpm", batch=1, backend="numba", vehicle_substeps_per_s=n / el,
+                   n_sub=n, threads=1, integrator=params.config.integrator,
+                   top_speed_m_s=speed)]
+
+
+def bench_sim(quick: bool = False) -> list[dict[str, Any]]:
+    """Run every registered case; add ratios against the baselines.
+
+    Args:
+        quick: shorter timing windows and fewer sizes.
+
+    Returns:
+        Records (see the module docstring), each with ``x_pvs_compat`` (ratio to the
+        ``pvs_compat_call`` record of this run) and ``x_pvs`` (ratio to PVS's measured
+        :data:`PVS_MEASURED_CALLS_PER_S`).
+    """
+    s = BenchSettings.make(quick)
+    records: list[dict[str, Any]] = []
+    for case in SIM_CASES.values():
+        records.extend(case(s))
+    base = next((r["vehicle_substeps_per_s"] for r in records
+                 if r["case"] == "pvs_compat_call"), float("nan"))
+    keys: dict[str, None] = {}
+    for r in records:
+        r["x_pvs_compat"] = r["vehicle_substeps_per_s"] / base
+        r["x_pvs"] = r["vehicle_substeps_per_s"] / PVS_MEASURED_CALLS_PER_S
+        keys.update(dict.fromkeys(r))
+    # one schema for every record (missing fields are None), so tables and JSON line up
+    return [{k: r.get(k) for k in keys} for r in records]

@@ -1,0 +1,434 @@
+"""The one controller interface, the packed reference, and the helpers every law shares.
+
+A controller turns the batched vehicle state and a reference into actuator commands
+``[rudder rad, stern plane rad, propeller rpm]`` (paper Sec. III-B, Eq. (6) for the reference).
+Each controller has two faces:
+
+* a Python object satisfying :class:`Controller` (config, state dataclass, ``reset``,
+  ``__call__`` over a batch), used by experiments, tests and the LLM loop;
+* an ``@njit`` per-vehicle law ``law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out)`` over packed
+  gains ``cp`` (1-D float64) and one row ``cs`` of the controller state (mutated in place), which
+  :mod:`auvlab.control.closed_loop` calls inside its fused sub-step kernel. The Python object calls
+  the same law, so there is one definition of every control law.
+
+Reference layout (``ref``, 1-D float64 of :data:`N_REF` per vehicle, built by
+:func:`pack_reference`)::
+
+    ref[REF_THETA]    theta_ref   pitch reference [rad] (paper Eq. (6)); positive nose up
+    ref[REF_PSI_DOT]  psi_dot_ref yaw-rate reference [rad/s] (paper Eq. (6)); in heading mode the
+                                  heading reference's rate, used as feed-forward
+    ref[REF_N]        n_ref       propeller revolution reference [rpm] (paper Eq. (6))
+    ref[REF_Z]        z_ref       depth reference [m], positive down (depth mode only)
+    ref[REF_PSI]      psi_ref     heading reference [rad] (heading mode only)
+    ref[REF_DEPTH_MODE]    1.0: track z_ref (outer depth loop), 0.0: track theta_ref
+    ref[REF_HEADING_MODE]  1.0: track psi_ref, 0.0: track psi_dot_ref
+    ref[REF_Z_DOT]    z_dot_ref   depth mode: the depth reference's rate [m/s], feed-forward
+
+Controller state row (``cs``): ``cs[0]`` is 1.0 once the law has initialised its integrators and
+reference models from the vehicle (``reset`` zeroes the row, so the next call starts afresh).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar, Literal, Protocol, runtime_checkable
+
+import numpy as np
+from numba import njit
+from pydantic import Field
+
+from auvlab.config import StrictModel
+from auvlab.errors import ConfigError
+
+__all__ = [
+    "N_REF",
+    "REF_THETA",
+    "REF_PSI_DOT",
+    "REF_N",
+    "REF_Z",
+    "REF_PSI",
+    "REF_DEPTH_MODE",
+    "REF_HEADING_MODE",
+    "REF_Z_DOT",
+    "Controller",
+    "ControllerState",
+    "LawController",
+    "ActuatorLimits",
+    "NominalModel",
+    "PropellerConfig",
+    "pack_reference",
+    "validate_inputs",
+    "wrap_angle",
+    "depth_rate",
+    "water_in_body",
+    "rate_limit",
+]
+
+N_REF = 8
+(REF_THETA, REF_PSI_DOT, REF_N, REF_Z, REF_PSI, REF_DEPTH_MODE, REF_HEADING_MODE,
+ REF_Z_DOT) = range(N_REF)
+
+
+# --------------------------------------------------------------------------------------------
+# Shared configuration pieces
+# --------------------------------------------------------------------------------------------
+class ActuatorLimits(StrictModel):
+    """Actuator limits of the REMUS 100 (paper Table I; PVS ``remus100.py``)."""
+
+    delta_max: float = Field(
+        math.radians(15.0), gt=0.0, le=math.radians(30.0),
+        description="fin (rudder and stern-plane) limit [rad]; 15 deg (paper, PVS)",
+    )
+    n_max: float = Field(1525.0, gt=0.0, le=3000.0, description="propeller limit [rpm] (paper)")
+
+
+class PropellerConfig(StrictModel):
+    """Propeller command shaping: the rpm reference passes through a rate limit.
+
+    Fossen advises against instantaneous rpm steps (PVS issue 17); the vehicle's own first-order
+    propeller lag (T_n = 1 s) comes on top of this.
+    """
+
+    rpm_rate_max: float = Field(
+        300.0, gt=0.0, le=1.0e5, description="rpm slew-rate limit [rpm/s] (0 to 1525 rpm in ~5 s)"
+    )
+
+
+class NominalModel(StrictModel):
+    """The controller's nominal REMUS 100 model, used for feed-forward and the Delta-u term.
+
+    Values follow Fossen (2021) Sec. 8.4.2 as coded in PVS ``remus100.py`` (prolate spheroid,
+    L = 1.6 m, D = 0.19 m, rho = 1026 kg/m^3, Lamb's k-factors); they are the controller's own
+    copy, not the simulator's, so a mismatch between model and plant is possible and intended.
+    """
+
+    rho: float = Field(1026.0, gt=900.0, le=1100.0, description="water density [kg/m^3]")
+    fin_area: float = Field(
+        0.0133, gt=0.0, le=0.1, description="area of one fin pair, 2 x 0.00665 [m^2] (PVS)"
+    )
+    cl_rudder: float = Field(0.5, gt=0.0, le=3.0, description="rudder lift coefficient (PVS)")
+    cl_stern: float = Field(0.7, gt=0.0, le=3.0, description="stern-plane lift coefficient (PVS)")
+    x_fin: float = Field(
+        0.8, gt=0.0, le=2.0, description="fin lever arm behind the CO, L/2 [m] (PVS)"
+    )
+    bg_moment: float = Field(
+        6.09, ge=0.0, le=100.0,
+        description="metacentric restoring moment W z_g = 304.4 N x 0.02 m [N m] (PVS)",
+    )
+    yaw_damping: float = Field(
+        6.9, ge=0.0, le=100.0,
+        description=(
+            "steady-turn yaw damping N(r) = (a + b U) r + c r|r|: a [N m s]; identified from "
+            "steady turns of auvlab's REMUS 100 model (900-1525 rpm, 3-15 deg rudder), which "
+            "include the sway-yaw coupling PVS's linear M_66/T_yaw = 7.45 misses"
+        ),
+    )
+    yaw_damping_per_speed: float = Field(
+        3.5, ge=0.0, le=100.0, description="b of the steady-turn yaw damping [N s^2]"
+    )
+    yaw_quadratic_damping: float = Field(
+        133.0, ge=0.0, le=1000.0, description="c of the steady-turn yaw damping [N m s^2]"
+    )
+    current_frame: Literal["full", "pvs"] = Field(
+        "full",
+        description=(
+            "how the ADCP current is resolved in body axes, as the plant does: 'full' "
+            "nu_c = R(Theta)^T v_w; 'pvs' horizontal current rotated by yaw only"
+        ),
+    )
+    u_min: float = Field(
+        0.3, gt=0.0, le=2.0,
+        description="speed floor of the feed-forward's fin effectiveness [m/s] (avoids 1/U^2)",
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Interface
+# --------------------------------------------------------------------------------------------
+@dataclass(slots=True)
+class ControllerState:
+    """Per-vehicle controller state (integrators, filters, reference models).
+
+    Attributes:
+        data: (B, n_state) float64; row b is vehicle b's state, mutated in place by the law.
+            Column 0 is the "initialised" flag (see module docstring).
+    """
+
+    data: np.ndarray
+
+    @classmethod
+    def zeros(cls, batch: int, n_state: int) -> ControllerState:
+        """An uninitialised state for ``batch`` vehicles."""
+        return cls(np.zeros((batch, n_state), dtype=np.float64))
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What every low-level controller provides (STYLE rule 11).
+
+    Attributes:
+        name: registry key (``"s-surface"``, ``"pid"``, ``"pvs"``, ``"ideal"``).
+        config: the validated, bounded gains (a :class:`~auvlab.config.StrictModel`).
+        law: the ``@njit`` per-vehicle law ``law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out)``.
+        n_state: number of state columns per vehicle.
+        state: the current :class:`ControllerState`.
+    """
+
+    name: ClassVar[str]
+    n_state: ClassVar[int]
+    law: ClassVar[Any]
+    config: Any
+    state: ControllerState
+
+    def packed(self) -> np.ndarray:
+        """The gains packed for ``law`` (1-D float64)."""
+        ...
+
+    def reset(self, batch: int | None = None, mask: np.ndarray | None = None) -> None:
+        """Forget integrators and reference models (all vehicles, or those in ``mask``)."""
+        ...
+
+    def __call__(
+        self,
+        eta: np.ndarray,
+        nu: np.ndarray,
+        u_actual: np.ndarray,
+        ref: np.ndarray,
+        vw_meas: np.ndarray | None = None,
+        dt: float = 0.05,
+    ) -> np.ndarray:
+        """Actuator commands (B, 3) ``[rudder rad, stern rad, rpm]`` for one control step."""
+        ...
+
+
+class LawController:
+    """Shared mechanics of the controllers that are an ``@njit`` law over packed gains.
+
+    Subclasses set ``name``, ``n_state``, ``law`` (a numba dispatcher), ``config_type`` and
+    implement :meth:`packed`. The batch call runs the same law the fused kernel runs.
+    """
+
+    name: ClassVar[str]
+    n_state: ClassVar[int]
+    law: ClassVar[Any]
+    config_type: ClassVar[type[StrictModel]]
+
+    def __init__(self, config: StrictModel | None = None, batch: int = 1, **gains: Any) -> None:
+        from auvlab.config import validate
+
+        if config is None:
+            config = validate(self.config_type, gains, prefix=self.name)
+        elif gains:
+            data = {**config.model_dump(), **gains}
+            config = validate(self.config_type, data, prefix=self.name)
+        elif not isinstance(config, self.config_type):
+            raise ConfigError(self.name, f"expected a {self.config_type.__name__}")
+        self.config = config
+        self._cp = self.packed()
+        self.state = ControllerState.zeros(batch, self.n_state)
+
+    def packed(self) -> np.ndarray:  # pragma: no cover - abstract
+        """The gains packed for ``law`` (1-D float64)."""
+        raise NotImplementedError
+
+    def reset(self, batch: int | None = None, mask: np.ndarray | None = None) -> None:
+        """Forget integrators and reference models.
+
+        Args:
+            batch: new batch size (all vehicles reset); None keeps the current one.
+            mask: (B,) bool; reset only these vehicles.
+        """
+        if batch is not None:
+            self.state = ControllerState.zeros(batch, self.n_state)
+        elif mask is None:
+            self.state.data[:] = 0.0
+        else:
+            self.state.data[np.asarray(mask, dtype=bool)] = 0.0
+
+    def __call__(
+        self,
+        eta: np.ndarray,
+        nu: np.ndarray,
+        u_actual: np.ndarray,
+        ref: np.ndarray,
+        vw_meas: np.ndarray | None = None,
+        dt: float = 0.05,
+    ) -> np.ndarray:
+        """Actuator commands for one control step of every vehicle.
+
+        Args:
+            eta: (B, 6) pose [m, m, m, rad, rad, rad] (NED, z down).
+            nu: (B, 6) body velocity [m/s, rad/s] over ground.
+            u_actual: (B, 3) actual [rudder rad, stern rad, rpm].
+            ref: (B, N_REF) reference from :func:`pack_reference`.
+            vw_meas: (B, 3) ADCP-measured NED water velocity [m/s]; None = still water.
+            dt: control step [s].
+
+        Returns:
+            (B, 3) commanded ``[rudder rad, stern plane rad, propeller rpm]``.
+        """
+        eta, nu, ua, ref, vw = validate_inputs(eta, nu, u_actual, ref, vw_meas)
+        b = eta.shape[0]
+        if self.state.data.shape[0] != b:
+            self.reset(batch=b)
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ConfigError("dt", "control step must be a positive finite number of seconds")
+        out = np.empty((b, 3), dtype=np.float64)
+        _batch_law(self.law, self._cp, self.state.data, eta, nu, ua, ref, vw, dt, out)
+        return out
+
+
+@njit(cache=True)
+def _batch_law(law, cp, cs, eta, nu, ua, ref, vw, dt, out):  # type: ignore[no-untyped-def]
+    for b in range(eta.shape[0]):
+        law(cp, cs[b], eta[b], nu[b], ua[b], ref[b], vw[b], dt, out[b])
+
+
+def pack_reference(
+    batch: int,
+    n: float | np.ndarray,
+    theta: float | np.ndarray | None = None,
+    psi_dot: float | np.ndarray | None = None,
+    z: float | np.ndarray | None = None,
+    psi: float | np.ndarray | None = None,
+    psi_dot_ff: float | np.ndarray | None = None,
+    z_dot_ff: float | np.ndarray | None = None,
+) -> np.ndarray:
+    """Build the (B, N_REF) reference array, rejecting NaN and out-of-range values.
+
+    Give either ``theta`` (paper Eq. (6)) or ``z`` (depth mode), and either ``psi_dot``
+    (paper Eq. (6)) or ``psi`` (heading mode, with optional rate feed-forward ``psi_dot_ff``).
+
+    Args:
+        batch: number of vehicles B.
+        n: propeller reference [rpm], scalar or (B,).
+        theta: pitch reference [rad], |theta| < pi/2.
+        psi_dot: yaw-rate reference [rad/s].
+        z: depth reference [m], positive down.
+        psi: heading reference [rad] (any real; wrapped by the laws).
+        psi_dot_ff: heading-mode rate feed-forward [rad/s].
+        z_dot_ff: depth-mode depth-rate feed-forward [m/s].
+
+    Returns:
+        (B, N_REF) float64.
+
+    Raises:
+        ConfigError: a reference is NaN/inf, both or neither of a pair is given, or |theta| >= pi/2.
+    """
+    if (theta is None) == (z is None):
+        raise ConfigError("reference", "give exactly one of theta (pitch) or z (depth)")
+    if (psi_dot is None) == (psi is None):
+        raise ConfigError("reference", "give exactly one of psi_dot (yaw rate) or psi (heading)")
+    ref = np.zeros((batch, N_REF), dtype=np.float64)
+    ref[:, REF_N] = _finite("reference.n", n, batch)
+    if theta is not None:
+        th = _finite("reference.theta", theta, batch)
+        if np.any(np.abs(th) >= 0.5 * math.pi):
+            raise ConfigError("reference.theta", "pitch reference must satisfy |theta| < pi/2 rad")
+        ref[:, REF_THETA] = th
+    else:
+        ref[:, REF_Z] = _finite("reference.z", z, batch)
+        ref[:, REF_DEPTH_MODE] = 1.0
+        if z_dot_ff is not None:
+            ref[:, REF_Z_DOT] = _finite("reference.z_dot_ff", z_dot_ff, batch)
+    if psi_dot is not None:
+        ref[:, REF_PSI_DOT] = _finite("reference.psi_dot", psi_dot, batch)
+    else:
+        ref[:, REF_PSI] = _finite("reference.psi", psi, batch)
+        ref[:, REF_HEADING_MODE] = 1.0
+        if psi_dot_ff is not None:
+            ref[:, REF_PSI_DOT] = _finite("reference.psi_dot_ff", psi_dot_ff, batch)
+    return ref
+
+
+def _finite(field: str, value: float | np.ndarray, batch: int) -> np.ndarray:
+    arr = np.broadcast_to(np.asarray(value, dtype=np.float64), (batch,))
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(field, "reference must be finite (got NaN or inf)")
+    return arr
+
+
+def validate_inputs(
+    eta: np.ndarray, nu: np.ndarray, u_actual: np.ndarray, ref: np.ndarray,
+    vw_meas: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Check shapes and finiteness of a controller call; return contiguous float64 arrays.
+
+    Raises:
+        ConfigError: wrong shapes, or a NaN/inf reference or measured water velocity.
+    """
+    eta = np.ascontiguousarray(eta, dtype=np.float64)
+    nu = np.ascontiguousarray(nu, dtype=np.float64)
+    ua = np.ascontiguousarray(u_actual, dtype=np.float64)
+    ref = np.ascontiguousarray(ref, dtype=np.float64)
+    b = eta.shape[0]
+    for name, arr, cols in (("eta", eta, 6), ("nu", nu, 6), ("u_actual", ua, 3),
+                            ("reference", ref, N_REF)):
+        if arr.ndim != 2 or arr.shape != (b, cols):
+            raise ConfigError(name, f"expected shape ({b}, {cols}), got {arr.shape}")
+    if not np.all(np.isfinite(ref)):
+        raise ConfigError("reference", "reference must be finite (got NaN or inf)")
+    if vw_meas is None:
+        vw = np.zeros((b, 3), dtype=np.float64)
+    else:
+        vw = np.ascontiguousarray(vw_meas, dtype=np.float64)
+        if vw.shape != (b, 3):
+            raise ConfigError("vw_meas", f"expected shape ({b}, 3), got {vw.shape}")
+        if not np.all(np.isfinite(vw)):
+            raise ConfigError("vw_meas", "measured water velocity must be finite")
+    return eta, nu, ua, ref, vw
+
+
+# --------------------------------------------------------------------------------------------
+# Small njit helpers shared by the laws
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def wrap_angle(a: float) -> float:
+    """Smallest signed angle, Fossen (2021) ``ssa``: maps a [rad] to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True, inline="always")
+def depth_rate(eta: np.ndarray, nu: np.ndarray) -> float:
+    """Depth rate z_dot = third row of J_1(Theta) nu_1 (Fossen 2021 Eq. 2.18) [m/s]."""
+    phi = eta[3]
+    theta = eta[4]
+    return (-math.sin(theta) * nu[0] + math.cos(theta) * math.sin(phi) * nu[1]
+            + math.cos(theta) * math.cos(phi) * nu[2])
+
+
+@njit(cache=True, inline="always")
+def water_in_body(eta: np.ndarray, vw: np.ndarray, full: bool) -> tuple[float, float, float]:
+    """Water velocity in body axes [m/s].
+
+    Args:
+        eta: (6,) pose [x, y, z, phi, theta, psi].
+        vw: (3,) NED water velocity [m/s].
+        full: True: nu_c = R(Theta)^T v_w (Fossen 2021 Eq. 2.18/10.7); False: PVS's convention,
+            the horizontal current rotated by yaw only and no vertical component.
+    """
+    cpsi, spsi = math.cos(eta[5]), math.sin(eta[5])
+    if not full:
+        return cpsi * vw[0] + spsi * vw[1], -spsi * vw[0] + cpsi * vw[1], 0.0
+    cphi, sphi = math.cos(eta[3]), math.sin(eta[3])
+    cth, sth = math.cos(eta[4]), math.sin(eta[4])
+    # columns of R = R_z(psi) R_y(theta) R_x(phi); R^T v is the row-wise dot product
+    u = cpsi * cth * vw[0] + spsi * cth * vw[1] - sth * vw[2]
+    v = ((cpsi * sth * sphi - spsi * cphi) * vw[0] + (spsi * sth * sphi + cpsi * cphi) * vw[1]
+         + cth * sphi * vw[2])
+    w = ((cpsi * sth * cphi + spsi * sphi) * vw[0] + (spsi * sth * cphi - cpsi * sphi) * vw[1]
+         + cth * cphi * vw[2])
+    return u, v, w
+
+
+@njit(cache=True, inline="always")
+def rate_limit(x: float, target: float, rate: float, dt: float) -> float:
+    """Move x towards target by at most rate*dt."""
+    step = rate * dt
+    d = target - x
+    if d > step:
+        return x + step
+    if d < -step:
+        return x - step
+    return target

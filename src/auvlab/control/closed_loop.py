@@ -1,0 +1,200 @@
+"""Closed loop in one compiled call: water velocity -> ADCP -> control law -> vehicle sub-step.
+
+:func:`closed_loop_kernel` runs ``n_sub`` sub-steps for a batch (``prange`` over vehicles). Per
+sub-step and vehicle it evaluates the sea at the vehicle (:func:`auvlab.sim.sea.kernels.
+water_velocity_point`), adds the pre-drawn ADCP noise, calls the controller's law and advances the
+vehicle (:func:`auvlab.sim.vehicle.kernels.substep`).
+
+**How the controller is chosen.** The law is passed as a first-class function argument (a numba
+dispatcher). Numba specialises the kernel per law, so the call inside the loop is a direct
+(inlinable) call with no run-time dispatch, the compiled specialisations are cached on disk like any
+other signature, and adding a controller means registering it - this module never changes. (An
+int-coded ``if kind == 0 ... elif`` table would be a second registry to keep in sync and would
+compile every law into every call.)
+
+:func:`run_closed_loop_reference` is the same loop in plain Python over the numpy vehicle
+(:func:`auvlab.sim.vehicle.remus100.step_numpy`) and numpy sea (:meth:`Sea.water_velocity`); the
+law runs interpreted (``law.py_func``), so the two paths share only the law's source. A test holds
+them equal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from auvlab.control.base import N_REF, validate_inputs
+from auvlab.errors import ConfigError
+from auvlab.sim.sea.kernels import water_velocity_point
+from auvlab.sim.sea.states import Sea
+from auvlab.sim.vehicle.kernels import substep
+from auvlab.sim.vehicle.params import Remus100Params
+from auvlab.sim.vehicle.remus100 import VehicleState, step_numpy
+
+__all__ = ["ClosedLoopLog", "closed_loop_kernel", "run_closed_loop", "run_closed_loop_reference",
+           "draw_adcp_noise"]
+
+_METHODS = {"euler": 0, "rk4": 1}
+
+
+@njit(cache=True, parallel=True)
+def closed_loop_kernel(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
+                       log_eta, log_nu, log_ua, log_uc, log_vw):
+    """``n_sub`` closed-loop sub-steps for a batch, in place.
+
+    Args:
+        law: a controller law (numba dispatcher) ``law(cp, cs, eta, nu, ua, ref, vw, dt, uc)``.
+        cp: packed gains. cs: (B, n_state) controller state, mutated.
+        p: packed vehicle constants. sea: packed sea.
+        eta, nu: (B, 6); ua: (B, 3); mutated.
+        ref: (B, R, N_REF) references, R = 1 (held) or R = n_sub (one per sub-step).
+        noise: (B, n_sub, 3) ADCP noise [m/s] added to the true water velocity.
+        t0: time of the first sub-step [s]; dt: sub-step [s]; method: 0 Euler, 1 RK4.
+        log_eta, log_nu: (B, L, 6); log_ua, log_uc, log_vw: (B, L, 3); L = n_sub logs the state
+            after each sub-step, the command and the true water velocity; L = 0 logs nothing.
+    """
+    held = ref.shape[1] == 1
+    logging = log_eta.shape[1] > 0
+    for b in prange(eta.shape[0]):
+        vw = np.empty(3)
+        vm = np.empty(3)
+        uc = np.empty(3)
+        e, v, a, c = eta[b], nu[b], ua[b], cs[b]
+        for k in range(n_sub):
+            t = t0 + k * dt
+            vn, ve, vd = water_velocity_point(sea, e[0], e[1], e[2], t)
+            vw[0], vw[1], vw[2] = vn, ve, vd
+            vm[0] = vn + noise[b, k, 0]
+            vm[1] = ve + noise[b, k, 1]
+            vm[2] = vd + noise[b, k, 2]
+            r = ref[b, 0] if held else ref[b, k]
+            law(cp, c, e, v, a, r, vm, dt, uc)
+            substep(p, e, v, a, uc, vw, dt, method)
+            if logging:
+                for i in range(6):
+                    log_eta[b, k, i] = e[i]
+                    log_nu[b, k, i] = v[i]
+                for i in range(3):
+                    log_ua[b, k, i] = a[i]
+                    log_uc[b, k, i] = uc[i]
+                    log_vw[b, k, i] = vw[i]
+
+
+@dataclass(frozen=True, slots=True)
+class ClosedLoopLog:
+    """Per-sub-step history of a closed-loop run (state after each sub-step).
+
+    Attributes:
+        t: (n_sub,) time at the end of each sub-step [s].
+        eta, nu: (B, n_sub, 6). u_actual, u_command, v_water: (B, n_sub, 3).
+    """
+
+    t: np.ndarray
+    eta: np.ndarray
+    nu: np.ndarray
+    u_actual: np.ndarray
+    u_command: np.ndarray
+    v_water: np.ndarray
+
+
+def draw_adcp_noise(rng: np.random.Generator | None, batch: int, n_sub: int,
+                    sigma: float) -> np.ndarray:
+    """Pre-drawn white ADCP noise (B, n_sub, 3) [m/s] with standard deviation ``sigma``."""
+    if rng is None or sigma <= 0.0:
+        return np.zeros((batch, n_sub, 3))
+    return rng.normal(0.0, sigma, size=(batch, n_sub, 3))
+
+
+def _prepare(controller, params, state, ref, n_sub, noise):  # type: ignore[no-untyped-def]
+    if int(n_sub) != n_sub or n_sub < 1:
+        raise ConfigError("n_sub", f"must be an integer >= 1, got {n_sub}")
+    b = state.batch
+    ref = np.ascontiguousarray(ref, dtype=np.float64)
+    if ref.ndim == 2:
+        ref = ref[:, None, :]
+    if (ref.ndim != 3 or ref.shape[0] != b or ref.shape[1] not in (1, n_sub)
+            or ref.shape[2] != N_REF):
+        raise ConfigError("reference", f"expected shape ({b}, N_REF) or ({b}, 1|{n_sub}, "
+                          f"{N_REF}), got {ref.shape}")
+    validate_inputs(state.eta, state.nu, state.u_actual, ref[:, 0], None)
+    if not np.all(np.isfinite(ref)):
+        raise ConfigError("reference", "reference must be finite (got NaN or inf)")
+    if noise is None:
+        noise = np.zeros((b, n_sub, 3))
+    noise = np.ascontiguousarray(noise, dtype=np.float64)
+    if noise.shape != (b, n_sub, 3):
+        raise ConfigError("noise", f"expected shape ({b}, {n_sub}, 3), got {noise.shape}")
+    if controller.state.data.shape[0] != b:
+        controller.reset(batch=b)
+    method = _METHODS[params.config.integrator]
+    return ref, noise, method
+
+
+def run_closed_loop(controller, params: Remus100Params, sea: Sea, state: VehicleState,  # type: ignore[no-untyped-def]
+                    ref: np.ndarray, t0: float = 0.0, n_sub: int = 1,
+                    noise: np.ndarray | None = None, log: bool = False
+                    ) -> tuple[VehicleState, ClosedLoopLog | None]:
+    """Run ``n_sub`` closed-loop sub-steps of ``params.config.dt`` (numba, one call).
+
+    Args:
+        controller: a law controller (:class:`~auvlab.control.base.LawController`); its state
+            advances.
+        params: vehicle constants and config (integrator, dt).
+        sea: the realised sea.
+        state: vehicle state (not modified).
+        ref: (B, N_REF) held reference, or (B, n_sub, N_REF) one per sub-step.
+        t0: time at the start [s].
+        n_sub: number of sub-steps.
+        noise: (B, n_sub, 3) ADCP noise [m/s] (see :func:`draw_adcp_noise`); None = exact ADCP.
+        log: return a :class:`ClosedLoopLog` of every sub-step.
+
+    Returns:
+        The new vehicle state and the log (None unless ``log``).
+    """
+    ref, noise, method = _prepare(controller, params, state, ref, n_sub, noise)
+    b = state.batch
+    eta = np.array(state.eta, dtype=np.float64, order="C")
+    nu = np.array(state.nu, dtype=np.float64, order="C")
+    ua = np.array(state.u_actual, dtype=np.float64, order="C")
+    L = n_sub if log else 0
+    logs = (np.zeros((b, L, 6)), np.zeros((b, L, 6)), np.zeros((b, L, 3)), np.zeros((b, L, 3)),
+            np.zeros((b, L, 3)))
+    dt = float(params.config.dt)
+    closed_loop_kernel(controller.law, controller._cp, controller.state.data, params.pack(),
+                       sea.packed, eta, nu, ua, ref, noise, float(t0), dt, int(n_sub), method,
+                       *logs)
+    out = VehicleState(eta, nu, ua)
+    if not log:
+        return out, None
+    t = t0 + dt * np.arange(1, n_sub + 1)
+    return out, ClosedLoopLog(t, *logs)
+
+
+def run_closed_loop_reference(controller, params: Remus100Params, sea: Sea,  # type: ignore[no-untyped-def]
+                              state: VehicleState, ref: np.ndarray, t0: float = 0.0,
+                              n_sub: int = 1, noise: np.ndarray | None = None
+                              ) -> tuple[VehicleState, ClosedLoopLog]:
+    """:func:`run_closed_loop` in plain Python over the numpy vehicle and sea (the reference)."""
+    ref, noise, _ = _prepare(controller, params, state, ref, n_sub, noise)
+    b = state.batch
+    eta = np.array(state.eta, dtype=np.float64)
+    nu = np.array(state.nu, dtype=np.float64)
+    ua = np.array(state.u_actual, dtype=np.float64)
+    dt = float(params.config.dt)
+    law = controller.law.py_func
+    cp, cs = controller._cp, controller.state.data
+    logs = [np.zeros((b, n_sub, k)) for k in (6, 6, 3, 3, 3)]
+    uc = np.zeros((b, 3))
+    for k in range(n_sub):
+        vw = sea.water_velocity(eta[:, :3], t0 + k * dt)
+        vm = vw + noise[:, k]
+        for i in range(b):
+            law(cp, cs[i], eta[i], nu[i], ua[i], ref[i, 0 if ref.shape[1] == 1 else k], vm[i],
+                dt, uc[i])
+        eta, nu, ua = step_numpy(params, eta, nu, ua, uc, vw, dt, 1)
+        for arr, val in zip(logs, (eta, nu, ua, uc, vw), strict=True):
+            arr[:, k] = val
+    t = t0 + dt * np.arange(1, n_sub + 1)
+    return VehicleState(eta, nu, ua), ClosedLoopLog(t, *logs)
