@@ -25,6 +25,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
+
+from auvlab.sim.sea.kernels import water_velocity_point
 
 __all__ = [
     "BenchSettings",
@@ -192,6 +195,93 @@ def _top_speed(s: BenchSettings) -> list[dict[str, Any]]:
     return [record("top_speed_1525rpm", batch=1, backend="numba", vehicle_substeps_per_s=n / el,
                    n_sub=n, threads=1, integrator=params.config.integrator,
                    top_speed_m_s=speed)]
+
+
+# --------------------------------------------------------------------------------------------
+# sea and closed loop (issues 3 and 4)
+# --------------------------------------------------------------------------------------------
+def _es_sea(depth: float = 45.0) -> Any:
+    from auvlab.sim.sea.states import build_sea, sea_preset
+
+    return build_sea(sea_preset("es"), depth, np.random.default_rng(0))
+
+
+@njit(cache=True)
+def _point_loop(sea_arr: np.ndarray, n: int, dt: float) -> float:
+    """``n`` point queries along a moving track, as a fused vehicle kernel makes them."""
+    acc, x = 0.0, 10.0
+    for i in range(n):
+        vn, ve, _ = water_velocity_point(sea_arr, x, 20.0, 10.0, i * dt)
+        x += 0.1 * dt  # the vehicle moves, so nothing is loop-invariant
+        acc += vn + ve
+    return acc
+
+
+@sim_case("water_velocity")
+def _water_velocity(s: BenchSettings) -> list[dict[str, Any]]:
+    """Cost of the water-velocity query alone (ES: 100 components + current).
+
+    ``vehicle_substeps_per_s`` here is the rate at which one query per vehicle sub-step could be
+    sustained, i.e. queries per second; ``ns_per_vehicle_substep`` is its inverse.
+    """
+    from auvlab.sim.sea.kernels import water_velocity_batch_into
+
+    sea = _es_sea()
+    packed = sea.packed
+    out = []
+
+    n_point = 20_000
+    rate = best_rate(lambda: _point_loop(packed, n_point, 0.05), n_point, s)
+    out.append(record("water_velocity", batch=1, backend="numba", waves=True,
+                      vehicle_substeps_per_s=rate, ns_per_vehicle_substep=1e9 / rate))
+    rng = np.random.default_rng(1)
+    for batch in s.batches[-1:]:
+        pos = np.column_stack([rng.uniform(0, 200, (batch, 2)), rng.uniform(0, 50, batch)])
+        res = np.empty_like(pos)
+        for backend, fn in (
+            ("numba", lambda p=pos, r=res: water_velocity_batch_into(packed, p, 1.0, r)),
+            ("numpy", lambda p=pos: sea.water_velocity(p, 1.0)),
+        ):
+            rate = best_rate(fn, batch, s)
+            out.append(record("water_velocity", batch=batch, backend=backend, waves=True,
+                              vehicle_substeps_per_s=rate, ns_per_vehicle_substep=1e9 / rate))
+    return out
+
+
+@sim_case("closed_loop")
+def _closed_loop(s: BenchSettings) -> list[dict[str, Any]]:
+    """One RL step of the paper per call: 20 x (sea -> ADCP -> controller -> vehicle) sub-steps.
+
+    Run through :func:`auvlab.control.closed_loop.run_closed_loop` (one compiled call over the
+    batch). ``waves=False`` uses the calm sea, so the difference to the ``dynamics`` case is the
+    controller's cost; ``waves=True`` is the full sub-step under ES.
+    """
+    import numba
+
+    from auvlab.control import make_controller, pack_reference
+    from auvlab.control.closed_loop import run_closed_loop
+    from auvlab.sim.sea.states import build_sea, sea_preset
+    from auvlab.sim.vehicle.remus100 import SERIAL_BELOW, Remus100Params
+
+    params = Remus100Params()
+    n_sub = 20
+    seas = {False: build_sea(sea_preset("calm"), 45.0, np.random.default_rng(0)), True: _es_sea()}
+    out = []
+    for controller in ("s-surface", "pid", "pvs"):
+        for waves, sea in seas.items():
+            if s.quick and controller != "s-surface":
+                continue
+            for batch in s.batches:
+                state, _, _ = _dynamics_inputs(batch)
+                ctrl = make_controller(controller, batch=batch)
+                ref = pack_reference(batch, 1200.0, theta=0.05, psi_dot=0.02)
+                rate = best_rate(lambda c=ctrl, st=state, r=ref, se=sea: run_closed_loop(
+                    c, params, se, st, r, 0.0, n_sub), batch * n_sub, s)
+                threads = numba.get_num_threads() if batch >= SERIAL_BELOW else 1
+                out.append(record(f"closed_loop_{controller}", batch=batch, backend="numba",
+                                  waves=waves, vehicle_substeps_per_s=rate, n_sub=n_sub,
+                                  threads=threads, integrator=params.config.integrator))
+    return out
 
 
 def bench_sim(quick: bool = False) -> list[dict[str, Any]]:

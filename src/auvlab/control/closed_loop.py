@@ -31,12 +31,42 @@ from auvlab.sim.sea.kernels import water_velocity_point
 from auvlab.sim.sea.states import Sea
 from auvlab.sim.vehicle.kernels import substep
 from auvlab.sim.vehicle.params import Remus100Params
-from auvlab.sim.vehicle.remus100 import VehicleState, step_numpy
+from auvlab.sim.vehicle.remus100 import SERIAL_BELOW, VehicleState, step_numpy
 
-__all__ = ["ClosedLoopLog", "closed_loop_kernel", "run_closed_loop", "run_closed_loop_reference",
-           "draw_adcp_noise"]
+__all__ = ["ClosedLoopLog", "closed_loop_kernel", "closed_loop_kernel_serial", "run_closed_loop",
+           "run_closed_loop_reference", "draw_adcp_noise"]
 
 _METHODS = {"euler": 0, "rk4": 1}
+
+
+@njit(cache=True)
+def _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
+                  log_eta, log_nu, log_ua, log_uc, log_vw, b):
+    """``n_sub`` closed-loop sub-steps of vehicle ``b`` (the body of both batch kernels)."""
+    held = ref.shape[1] == 1
+    logging = log_eta.shape[1] > 0
+    vw = np.empty(3)
+    vm = np.empty(3)
+    uc = np.empty(3)
+    e, v, a, c = eta[b], nu[b], ua[b], cs[b]
+    for k in range(n_sub):
+        t = t0 + k * dt
+        vn, ve, vd = water_velocity_point(sea, e[0], e[1], e[2], t)
+        vw[0], vw[1], vw[2] = vn, ve, vd
+        vm[0] = vn + noise[b, k, 0]
+        vm[1] = ve + noise[b, k, 1]
+        vm[2] = vd + noise[b, k, 2]
+        r = ref[b, 0] if held else ref[b, k]
+        law(cp, c, e, v, a, r, vm, dt, uc)
+        substep(p, e, v, a, uc, vw, dt, method)
+        if logging:
+            for i in range(6):
+                log_eta[b, k, i] = e[i]
+                log_nu[b, k, i] = v[i]
+            for i in range(3):
+                log_ua[b, k, i] = a[i]
+                log_uc[b, k, i] = uc[i]
+                log_vw[b, k, i] = vw[i]
 
 
 @njit(cache=True, parallel=True)
@@ -55,31 +85,18 @@ def closed_loop_kernel(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_s
         log_eta, log_nu: (B, L, 6); log_ua, log_uc, log_vw: (B, L, 3); L = n_sub logs the state
             after each sub-step, the command and the true water velocity; L = 0 logs nothing.
     """
-    held = ref.shape[1] == 1
-    logging = log_eta.shape[1] > 0
     for b in prange(eta.shape[0]):
-        vw = np.empty(3)
-        vm = np.empty(3)
-        uc = np.empty(3)
-        e, v, a, c = eta[b], nu[b], ua[b], cs[b]
-        for k in range(n_sub):
-            t = t0 + k * dt
-            vn, ve, vd = water_velocity_point(sea, e[0], e[1], e[2], t)
-            vw[0], vw[1], vw[2] = vn, ve, vd
-            vm[0] = vn + noise[b, k, 0]
-            vm[1] = ve + noise[b, k, 1]
-            vm[2] = vd + noise[b, k, 2]
-            r = ref[b, 0] if held else ref[b, k]
-            law(cp, c, e, v, a, r, vm, dt, uc)
-            substep(p, e, v, a, uc, vw, dt, method)
-            if logging:
-                for i in range(6):
-                    log_eta[b, k, i] = e[i]
-                    log_nu[b, k, i] = v[i]
-                for i in range(3):
-                    log_ua[b, k, i] = a[i]
-                    log_uc[b, k, i] = uc[i]
-                    log_vw[b, k, i] = vw[i]
+        _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,
+                      log_eta, log_nu, log_ua, log_uc, log_vw, b)
+
+
+@njit(cache=True)
+def closed_loop_kernel_serial(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub,  # type: ignore[no-untyped-def]
+                              method, log_eta, log_nu, log_ua, log_uc, log_vw):
+    """:func:`closed_loop_kernel` on one thread: small batches, where threads only cost."""
+    for b in range(eta.shape[0]):
+        _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,
+                      log_eta, log_nu, log_ua, log_uc, log_vw, b)
 
 
 @dataclass(frozen=True, slots=True)
@@ -162,9 +179,9 @@ def run_closed_loop(controller, params: Remus100Params, sea: Sea, state: Vehicle
     logs = (np.zeros((b, L, 6)), np.zeros((b, L, 6)), np.zeros((b, L, 3)), np.zeros((b, L, 3)),
             np.zeros((b, L, 3)))
     dt = float(params.config.dt)
-    closed_loop_kernel(controller.law, controller._cp, controller.state.data, params.pack(),
-                       sea.packed, eta, nu, ua, ref, noise, float(t0), dt, int(n_sub), method,
-                       *logs)
+    kernel = closed_loop_kernel if b >= SERIAL_BELOW else closed_loop_kernel_serial
+    kernel(controller.law, controller._cp, controller.state.data, params.pack(), sea.packed,
+           eta, nu, ua, ref, noise, float(t0), dt, int(n_sub), method, *logs)
     out = VehicleState(eta, nu, ua)
     if not log:
         return out, None

@@ -187,6 +187,7 @@ class Remus100Params:
     w_pitch: float = field(init=False)
     CL_alpha: float = field(init=False)
     Cd_2D: float = field(init=False)
+    _packed: NDArray[np.float64] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.config, VehicleConfig):
@@ -228,6 +229,7 @@ class Remus100Params:
             if isinstance(val, np.ndarray):
                 val.setflags(write=False)
             put(self, name, val)
+        put(self, "_packed", self._pack())  # once: every closed-loop call passes it to numba
 
     @classmethod
     def from_config(cls, config: VehicleConfig | None = None, **overrides: float) -> Remus100Params:
@@ -249,6 +251,9 @@ class Remus100Params:
 
     def pack(self) -> NDArray[np.float64]:
         """The constants the kernels need, one read-only float64 array (:data:`PACKED_FIELDS`)."""
+        return self._packed
+
+    def _pack(self) -> NDArray[np.float64]:
         c = self.config
         inf = math.inf
         dx = self.L / self.n_strips
