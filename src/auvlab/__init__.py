@@ -12,3 +12,7 @@ with :mod:`auvlab.tasks`/:mod:`auvlab.envs` (the two tasks) and :mod:`auvlab.exp
 
 __version__ = "0.1.0"
 __all__ = ["__version__"]
+
+# Register the Gymnasium ids (auvlab/DataCollection-v0, auvlab/TargetTracking-v0); the entry
+# points are lazy strings, so this imports no simulator code.
+from auvlab import envs as _envs  # noqa: E402,F401

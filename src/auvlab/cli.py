@@ -86,6 +86,18 @@ def bench_sim(
     _emit(records, as_json, "auvlab bench sim")
 
 
+@bench_app.command("env")
+@cli_errors
+def bench_env(
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list of records.")] = False,
+    quick: Annotated[bool, typer.Option(help="Shorter timing windows (noisier numbers).")] = False,
+) -> None:
+    """RL steps per second: data collection, 2 AUVs, ES; single env and the batched VectorEnv."""
+    from auvlab.envs.bench import bench_env as run
+
+    _emit(run(quick=quick), as_json, "auvlab bench env")
+
+
 # --------------------------------------------------------------------------------------------
 # auvlab track
 # --------------------------------------------------------------------------------------------

@@ -1,0 +1,875 @@
+"""The batched environment core over ``(n_envs, n_auvs)``: one RL step in one batched call.
+
+Every adapter (Gymnasium env, PettingZoo ``ParallelEnv``, native ``VectorEnv``) drives a
+:class:`BatchedCore`: :class:`DataCollectionCore` or :class:`TargetTrackingCore`. One
+:meth:`BatchedCore.step` does, for all environments at once:
+
+1. **Action** (paper Eq. (6)): ``a ∈ [-1, 1]³`` per AUV → ``[θ_ref, ψ̇_ref, n_ref]`` by
+   :class:`~auvlab.envs.config.ActionScales`. An AUV the task says hovers ignores its action;
+   station-keeping references hold it over its hold point (:class:`StationKeeping`).
+2. **Sub-steps**: ``rl_step_s / control_step_s`` (20) closed-loop sub-steps of the configured
+   controller, sea and REMUS 100 in one compiled call (:func:`auvlab.envs.kernels.env_substeps`),
+   every environment with its own sea realisation and clock; the controller sees the ADCP
+   (true water velocity plus noise).
+3. **Task**: the task step (buffers, service, hovering / target motion), the reward terms R_i
+   and their weighted sum (paper Eq. (7)), and the episode metrics from the sub-step logs
+   (energy per sub-step, danger time per sub-step below 10 m altitude, path length, collisions).
+4. **Limits**: ``terminated`` on seabed contact or collision (and optionally leaving the area or
+   broaching, :class:`Limits`); ``truncated`` at the episode length.
+5. **Observation** (paper Eq. (5), :mod:`auvlab.tasks.observation`) from the sensors: ADCP
+   water velocity, depth sensor, IMU attitude and rates, sonar fan, USBL fixes (when ``usbl``)
+   from a USV that follows the AUVs; all noiseless when ``noise=False``.
+
+**Randomness.** Each environment of the batch owns one ``np.random.Generator`` and every draw
+for that environment (episode layout, sea phases, Poisson arrivals, target manoeuvres, sensor
+noise) comes from it, in a fixed order. Environment ``i`` of a batch therefore plays exactly the
+episode a single environment plays with the same generator: a :class:`~auvlab.envs.vector.
+DataCollectionVectorEnv` seeded ``s`` equals single environments seeded ``s, s + 1, ...`` bit for
+bit. (Tasks draw from one generator for the whole batch; :class:`_RowGenerators` splits those
+draws per environment.)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, is_dataclass, replace
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from auvlab.config import validate
+from auvlab.control import base as cb
+from auvlab.control.registry import make_controller
+from auvlab.envs.config import EnvOptions
+from auvlab.envs.kernels import (
+    env_substeps,
+    env_substeps_serial,
+    ideal_env_substeps,
+    sonar_ranges,
+)
+from auvlab.errors import ConfigError
+from auvlab.sim.gnc import euler_to_quaternion
+from auvlab.sim.sea.kernels import water_velocity_batch
+from auvlab.sim.sea.states import Sea, build_sea, sea_preset
+from auvlab.sim.sensors.imu import quaternion_multiply
+from auvlab.sim.sensors.sonar import beam_directions
+from auvlab.sim.sensors.usbl import Usbl, slant_range, usv_step
+from auvlab.sim.terrain import (
+    TRACKING_TERRAIN,
+    Bathymetry,
+    CylinderConfig,
+    TerrainConfig,
+    make_bathymetry,
+    make_obstacles,
+)
+from auvlab.sim.vehicle.params import Remus100Params
+from auvlab.tasks import data_collection as dc
+from auvlab.tasks import observation as ob
+from auvlab.tasks import target_tracking as tt
+from auvlab.tasks.energy import drag_fit_power, shaft_power_from_torque
+from auvlab.tasks.rewards import pairwise_distances
+from auvlab.viz.record import EpisodeRecord
+
+__all__ = ["StepResult", "BatchedCore", "DataCollectionCore", "TargetTrackingCore", "CORES"]
+
+F64 = NDArray[np.float64]
+SERIAL_BELOW = 64  # vehicles; below this the kernel runs on one thread
+_WAVE_GRID = 12  # wave-surface samples per axis in a record
+_WAVE_EVERY_S = 10.0  # wave-surface sample period in a record [s]
+
+
+@dataclass(frozen=True, slots=True)
+class StepResult:
+    """What one batched step returns.
+
+    Attributes:
+        obs: (n_envs, n_auvs, D) float32 observations in [-1, 1].
+        reward: (n_envs, n_auvs) float64 per-AUV rewards (paper Eq. (7)).
+        terminated: (n_envs,) bool, seabed contact or collision (see :class:`Limits`).
+        truncated: (n_envs,) bool, the episode length was reached.
+        info: per-environment arrays; ``reward_terms`` maps each term name to the unweighted
+            (n_envs, n_auvs) R_i, ``reward_weighted`` to ``scale · λ_i · R_i``.
+    """
+
+    obs: NDArray[np.float32]
+    reward: F64
+    terminated: NDArray[np.bool_]
+    truncated: NDArray[np.bool_]
+    info: dict[str, Any]
+
+
+class _RowGenerators:
+    """Duck-typed generator for task functions that draw for the whole batch at once.
+
+    Splits each draw by environment so that environment ``e`` consumes only its own
+    generator, exactly as a single environment would. Only rows in ``active`` draw (the rest get
+    zeros). Supports the two call shapes the tasks use: ``poisson(lam)`` with the environment
+    on axis 0 (arrivals) and ``random((k, n_envs))`` with the environment last (manoeuvres).
+    """
+
+    def __init__(self, gens: list[np.random.Generator], active: NDArray[np.bool_]) -> None:
+        self.gens = gens
+        self.active = active
+
+    def poisson(self, lam: Any) -> NDArray[np.int64]:
+        lam = np.asarray(lam)
+        if lam.shape[0] != len(self.gens):
+            raise ConfigError("rng", f"poisson: env axis 0 expected, got shape {lam.shape}")
+        out = np.zeros(lam.shape, dtype=np.int64)
+        for e in np.flatnonzero(self.active):
+            out[e] = self.gens[e].poisson(lam[e])
+        return out
+
+    def random(self, size: tuple[int, ...]) -> F64:
+        size = tuple(np.atleast_1d(size))
+        if size[-1] != len(self.gens):
+            raise ConfigError("rng", f"random: env axis last expected, got size {size}")
+        out = np.zeros(size)
+        for e in np.flatnonzero(self.active):
+            out[..., e] = self.gens[e].random(size[:-1])
+        return out
+
+
+def _set_rows(batch: Any, rows: NDArray[np.int64], new: Any) -> Any:
+    """Copy of a (nested) frozen dataclass of arrays with rows ``rows`` taken from ``new``."""
+    out = {}
+    for f in fields(batch):
+        a, b = getattr(batch, f.name), getattr(new, f.name)
+        if is_dataclass(a):
+            out[f.name] = _set_rows(a, rows, b)
+        else:
+            arr = np.array(a, copy=True)
+            arr[rows] = b
+            out[f.name] = arr
+    return replace(batch, **out)
+
+
+def _take_rows(batch: Any, rows: NDArray[np.int64]) -> Any:
+    out = {}
+    for f in fields(batch):
+        a = getattr(batch, f.name)
+        out[f.name] = _take_rows(a, rows) if is_dataclass(a) else np.asarray(a)[rows]
+    return replace(batch, **out)
+
+
+def _concat_rows(parts: list[Any]) -> Any:
+    first = parts[0]
+    out = {}
+    for f in fields(first):
+        vals = [getattr(p, f.name) for p in parts]
+        out[f.name] = _concat_rows(vals) if is_dataclass(vals[0]) else np.concatenate(vals, 0)
+    return replace(first, **out)
+
+
+class BatchedCore:
+    """Shared machinery of the two task cores (see the module docstring).
+
+    Args:
+        n_envs: number of environments in the batch.
+        options: validated options (:func:`~auvlab.envs.config.build_options`).
+
+    Attributes:
+        n_envs, n_auvs: batch shape. obs_dim: D, one AUV's observation length.
+        cfg: the task constants (with the options' ``n_auvs``, ``episode_s``, ``weights``).
+    """
+
+    task_name: ClassVar[str]
+    task_features_n: ClassVar[int] = 3
+
+    def __init__(self, n_envs: int, options: EnvOptions) -> None:
+        if n_envs < 1:
+            raise ConfigError("num_envs", f"must be >= 1, got {n_envs}")
+        self.opts = options
+        self.n_envs = int(n_envs)
+        self.n_auvs = options.n_auvs
+        self.cfg: Any = self._task_config()
+        self.n_sub = int(self.cfg.n_substeps)
+        self.n_steps = int(self.cfg.n_steps)
+        self.rl_dt = float(self.cfg.rl_step_s)
+        self.dt = float(self.cfg.control_step_s)
+        self.bathy: Bathymetry = make_bathymetry(self._terrain_config())
+        self.obstacles = make_obstacles(self._obstacle_configs())
+        b = self.bathy
+        self._geo = (np.ascontiguousarray(b.depth), np.array([b.x0, b.y0, b.dx, b.dy]))
+        self.sea_cfg = sea_preset(options.sea)
+        vcfg = options.vehicle.model_copy(update={"dt": self.dt})
+        self.params = Remus100Params.from_config(vcfg)
+        self._p = self.params.pack()
+        self._method = {"euler": 0, "rk4": 1}[vcfg.integrator]
+        B = self.n_envs * self.n_auvs
+        self.controller = make_controller(options.controller, **options.controller_gains,
+                                          batch=B)
+        self.kinematic = bool(getattr(self.controller, "kinematic", False))
+        self._cp = self.controller.packed()
+        sensors = options.sensors
+        if not options.noise:
+            sensors = sensors.model_copy(update={
+                k: getattr(sensors, k).model_copy(update={"noiseless": True})
+                for k in ("adcp", "sonar", "usbl", "imu", "depth")
+            })
+        self.sensors = sensors
+        self._usbl = Usbl(sensors.usbl)
+        self.beams = beam_directions(sensors.sonar)
+        self.n_sonar = int(self.beams.shape[0])
+        self.scales = options.scales.model_copy(
+            update={"sonar_range_m": sensors.sonar.max_range})
+        self.obs_dim = ob.observation_size(self.n_auvs, self.n_sonar, self.task_features_n)
+        self.rngs: list[np.random.Generator] = [np.random.default_rng(0)] * self.n_envs
+        self.record_env: int | None = 0 if self.n_envs == 1 else None
+        self._alloc()
+
+    # ------------------------------------------------------------------ task hooks
+    def _task_config(self) -> Any:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _terrain_config(self) -> TerrainConfig:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _obstacle_configs(self) -> tuple[CylinderConfig, ...]:
+        return ()
+
+    def _merged_task(self, model: type, weights_model: type) -> Any:
+        o = self.opts
+        data = dict(o.task)
+        data["n_auvs"] = o.n_auvs
+        if o.episode_s is not None:
+            data["episode_s"] = o.episode_s
+        w = dict(data.pop("weights", {}) or {})
+        w.update(o.weights)
+        data["weights"] = validate(weights_model, w, prefix="weights")
+        return validate(model, data, prefix="task")
+
+    # ------------------------------------------------------------------ state
+    def _alloc(self) -> None:
+        E, N, K, B = self.n_envs, self.n_auvs, self.n_sub, self.n_envs * self.n_auvs
+        self.eta = np.zeros((B, 6))
+        self.nu = np.zeros((B, 6))
+        self.ua = np.zeros((B, 3))
+        self.time_s = np.zeros(E)
+        self.steps = np.zeros(E, dtype=np.int64)
+        self.usv_xy = np.zeros((E, 2))
+        self.pos_est = np.zeros((E, N, 3))
+        self.hold = np.zeros((E, N, 3))
+        self.seas_obj: list[Sea | None] = [None] * E
+        self.seas = np.zeros((E, 8))
+        self.log_eta = np.zeros((B, K, 6))
+        self.log_nu = np.zeros((B, K, 6))
+        self.log_ua = np.zeros((B, K, 3))
+        self.log_vw = np.zeros((B, K, 3))
+        self.log_speed = np.zeros((B, K))
+        self.log_alt = np.zeros((B, K))
+        self.vw_obs = np.zeros((B, 3))  # measured NED water velocity for the observation
+        self._rec: dict[str, list[Any]] = {}
+
+    @property
+    def positions(self) -> F64:
+        """(n_envs, n_auvs, 3) true AUV positions, NED [m]."""
+        return self.eta[:, :3].reshape(self.n_envs, self.n_auvs, 3)
+
+    def seabed(self, xy: F64) -> F64:
+        """Seabed depth [m] at (..., 2) points."""
+        return self.bathy.depth_at(xy)
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, rows: Any, rngs: list[np.random.Generator]) -> NDArray[np.float32]:
+        """Start new episodes in environments ``rows`` with the given generators.
+
+        Args:
+            rows: environment indices (sequence of int).
+            rngs: one generator per row; it becomes that environment's generator.
+
+        Returns:
+            (len(rows), n_auvs, D) float32 initial observations.
+        """
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1)
+        for e, g in zip(rows, rngs, strict=True):
+            self.rngs[e] = g
+        starts = []
+        task_parts = []
+        seas = []
+        for e in rows:
+            g = self.rngs[e]
+            part, start = self._task_reset(g)
+            task_parts.append(part)
+            starts.append(start[0])
+            sea = build_sea(self.sea_cfg, self.bathy.mean_depth, g)
+            seas.append(sea)
+            heading = np.pi * (2.0 * g.random(self.n_auvs) - 1.0)
+            starts[-1] = np.concatenate([start[0], heading[:, None]], axis=-1)
+        packed = [s.packed for s in seas]
+        if self.seas.shape[1] != packed[0].shape[0]:
+            self.seas = np.zeros((self.n_envs, packed[0].shape[0]))
+        for e, s, pk in zip(rows, seas, packed, strict=True):
+            self.seas_obj[e] = s
+            self.seas[e] = pk
+        self._task_set_rows(rows, task_parts)
+        N = self.n_auvs
+        vidx = (rows[:, None] * N + np.arange(N)).reshape(-1)
+        st = np.stack(starts).reshape(-1, 4)
+        self.eta[vidx] = 0.0
+        self.eta[vidx, :3] = st[:, :3]
+        self.eta[vidx, 5] = st[:, 3]
+        self.nu[vidx] = 0.0
+        self.ua[vidx] = 0.0
+        mask = np.zeros(self.n_envs * N, dtype=bool)
+        mask[vidx] = True
+        self.controller.reset(mask=mask)
+        self.time_s[rows] = 0.0
+        self.steps[rows] = 0
+        pos = self.positions[rows]
+        self.usv_xy[rows] = pos[..., :2].mean(axis=1)
+        self.pos_est[rows] = pos
+        self.hold[rows] = pos
+        for e in rows:
+            v = water_velocity_batch(self.seas[e], np.ascontiguousarray(
+                self.eta[e * N:(e + 1) * N, :3]), 0.0)
+            self.vw_obs[e * N:(e + 1) * N] = v
+            if not self.sensors.adcp.noiseless:
+                self.vw_obs[e * N:(e + 1) * N] += self.rngs[e].normal(
+                    0.0, self.sensors.adcp.noise_std, (N, 3))
+        obs = self._observe(rows, None)
+        if self.record_env is not None and self.record_env in rows:
+            self._record_start()
+        return obs
+
+    # ------------------------------------------------------------------ step
+    def references(self, action: F64, hovering: NDArray[np.bool_]) -> F64:
+        """(B, N_REF) references from (n_envs, n_auvs, 3) actions; station hold where hovering."""
+        a = np.clip(np.nan_to_num(np.asarray(action, dtype=np.float64)), -1.0, 1.0)
+        a = a.reshape(-1, 3)
+        s = self.opts.action
+        ref = np.zeros((a.shape[0], cb.N_REF))
+        ref[:, cb.REF_THETA] = a[:, 0] * s.pitch_max_rad
+        ref[:, cb.REF_PSI_DOT] = a[:, 1] * s.yaw_rate_max_rps
+        ref[:, cb.REF_N] = 0.5 * (a[:, 2] + 1.0) * s.rpm_max
+        hv = np.asarray(hovering, dtype=bool).reshape(-1)
+        if hv.any():
+            st = self.opts.station
+            hold = self.hold.reshape(-1, 3)[hv]
+            e = self.eta[hv]
+            d = hold[:, :2] - e[:, :2]
+            dist = np.hypot(d[:, 0], d[:, 1])
+            ref[hv, cb.REF_THETA] = 0.0
+            ref[hv, cb.REF_PSI_DOT] = 0.0
+            ref[hv, cb.REF_PSI] = np.where(dist > 1e-6, np.arctan2(d[:, 1], d[:, 0]), e[:, 5])
+            ref[hv, cb.REF_HEADING_MODE] = 1.0
+            ref[hv, cb.REF_Z] = hold[:, 2]
+            ref[hv, cb.REF_DEPTH_MODE] = 1.0
+            ref[hv, cb.REF_N] = st.rpm_max * np.clip(dist / st.radius_m - 1.0, 0.0, 1.0)
+        return ref
+
+    def _simulate(self, ref: F64, active: NDArray[np.bool_]) -> F64:
+        """Run the sub-steps in place; returns the (B, K, 3) ADCP noise used."""
+        B, K, N = self.n_envs * self.n_auvs, self.n_sub, self.n_auvs
+        noise = np.zeros((B, K, 3))
+        adcp = self.sensors.adcp
+        if not adcp.noiseless and not self.kinematic:
+            for e in np.flatnonzero(active):
+                noise[e * N:(e + 1) * N] = self.rngs[e].normal(0.0, adcp.noise_std, (N, K, 3))
+        t0 = self.time_s.copy()
+        if self.kinematic:
+            ideal_env_substeps(self._cp, self.seas, N, self.eta, self.nu, ref, t0, self.dt, K,
+                               self.log_eta, self.log_nu, self.log_vw, *self._geo,
+                               self.log_speed, self.log_alt)
+            self.log_ua[:] = 0.0
+            if not adcp.noiseless:
+                for e in np.flatnonzero(active):
+                    noise[e * N:(e + 1) * N, -1] = self.rngs[e].normal(
+                        0.0, adcp.noise_std, (N, 3))
+        else:
+            kern = env_substeps_serial if B < SERIAL_BELOW else env_substeps
+            kern(self.controller.law, self._cp, self.controller.state.data, self._p, self.seas,
+                 N, self.eta, self.nu, self.ua, ref, noise, t0, self.dt, K, self._method,
+                 self.log_eta, self.log_nu, self.log_ua, self.log_vw, *self._geo, self.log_speed,
+                 self.log_alt)
+        return noise
+
+    def _power(self, hovering: NDArray[np.bool_]) -> F64:
+        """(n_envs, n_auvs, K) electrical power at each sub-step [W]."""
+        E, N, K = self.n_envs, self.n_auvs, self.n_sub
+        energy = self.cfg.energy
+        speed = self.log_speed
+        hv = np.broadcast_to(np.asarray(hovering, bool).reshape(E * N, 1), speed.shape)
+        if energy.model == "drag_fit":
+            p = drag_fit_power(energy, speed, hv)
+        else:
+            from auvlab.sim.vehicle.remus100 import _propeller  # see report: make it public
+
+            n = self.log_ua[..., 2]
+            _, q = _propeller(self.params, n.reshape(-1), speed.reshape(-1))
+            p = shaft_power_from_torque(q.reshape(n.shape), n) / energy.motor_efficiency
+            p = p + energy.hotel_power_w
+        return p.reshape(E, N, K)
+
+    def step(self, action: F64, active: NDArray[np.bool_] | None = None) -> StepResult:
+        """Advance every environment by one RL step.
+
+        Args:
+            action: (n_envs, n_auvs, 3) actions in [-1, 1] (clipped; NaN counts as 0).
+            active: (n_envs,) bool; only these environments draw random numbers (the others,
+                e.g. about to be autoreset, are stepped but their results are discarded).
+
+        Returns:
+            The :class:`StepResult`.
+        """
+        E, N, K = self.n_envs, self.n_auvs, self.n_sub
+        active = np.ones(E, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+        hovering = self._hovering()
+        start = self.positions.copy()
+        ref = self.references(np.asarray(action).reshape(E, N, 3), hovering)
+        noise = self._simulate(ref, active)
+        self.vw_obs = self.log_vw[:, -1] + noise[:, -1]
+        diverged = ~np.isfinite(self.eta).all(axis=1).reshape(E, N).all(axis=1)
+        if diverged.any():
+            self._sanitize()
+        pos_sub = self.log_eta[..., :3].reshape(E, N, K, 3)
+        positions = np.concatenate([start[:, :, None], pos_sub], axis=2)
+        altitude = self.log_alt.reshape(E, N, K)
+        power = self._power(hovering)
+        end = pos_sub[:, :, -1]
+        seabed_end = altitude[..., -1] + end[..., 2]
+        rng = _RowGenerators(self.rngs, active)
+        terms, reward, info = self._task_step(rng, end, seabed_end, power, altitude, positions)
+        self.time_s += self.rl_dt
+        self.steps += 1
+        self.usv_xy = usv_step(self.usv_xy, end, self.rl_dt, self.sensors.usv.max_speed)
+        terminated, reasons = self._limits(pos_sub, altitude, diverged)
+        truncated = (self.steps >= self.n_steps) & ~terminated
+        obs = np.zeros((E, N, self.obs_dim), dtype=np.float32)
+        rows = np.flatnonzero(active)
+        if rows.size:
+            obs[rows] = self._observe(rows, info.get("_events"))
+        info.pop("_events", None)
+        w = self.cfg.weights
+        info["reward_terms"] = terms
+        info["reward_weighted"] = {k: w.scale * getattr(w, k) * v for k, v in terms.items()}
+        info["terminated_by"] = reasons
+        info["time_s"] = self.time_s.copy()
+        info["power_w"] = power.mean(axis=-1)
+        done = terminated | truncated
+        if done.any():
+            info["episode"] = self.summary()
+        if self.record_env is not None and active[self.record_env]:
+            self._record_step(info)
+        return StepResult(obs, reward, terminated, truncated, info)
+
+    def _sanitize(self) -> None:
+        bad = ~np.isfinite(self.eta).all(axis=1) | ~np.isfinite(self.nu).all(axis=1)
+        self.eta[bad] = np.nan_to_num(self.eta[bad], nan=0.0, posinf=0.0, neginf=0.0)
+        self.nu[bad] = 0.0
+        self.ua[bad] = 0.0
+        self.log_eta[bad] = self.eta[bad][:, None]
+        self.log_nu[bad] = 0.0
+        self.log_speed[bad] = 0.0
+        self.log_alt[bad] = (self.seabed(self.eta[bad, :2]) - self.eta[bad, 2])[:, None]
+
+    def _limits(self, pos_sub: F64, altitude: F64, diverged: NDArray[np.bool_]
+                ) -> tuple[NDArray[np.bool_], dict[str, NDArray[np.bool_]]]:
+        lim = self.opts.limits
+        E = self.n_envs
+        reasons: dict[str, NDArray[np.bool_]] = {"diverged": diverged}
+        if lim.seabed:
+            reasons["seabed"] = (altitude < lim.seabed_contact_m).any(axis=(1, 2))
+        if lim.collision:
+            reasons["collision"] = self._collided(pos_sub)
+        if lim.outside_m is not None:
+            ax, ay = self._area()
+            xy = pos_sub[..., :2]
+            m = lim.outside_m
+            out = (xy[..., 0] < -m) | (xy[..., 0] > ax + m) | (xy[..., 1] < -m) | (
+                xy[..., 1] > ay + m)
+            reasons["outside"] = out.any(axis=(1, 2))
+        if lim.surface:
+            reasons["surface"] = (pos_sub[..., 2] < 0.0).any(axis=(1, 2))
+        term = np.zeros(E, dtype=bool)
+        for v in reasons.values():
+            term |= v
+        return term, reasons
+
+    def _collided(self, pos_sub: F64) -> NDArray[np.bool_]:
+        """(n_envs,) any AUV pair closer than the crash distance at any sub-step."""
+        if self.n_auvs < 2:
+            return np.zeros(self.n_envs, dtype=bool)
+        d = pairwise_distances(np.moveaxis(pos_sub, 2, 1))  # (E, K, N, N)
+        d = d + np.eye(self.n_auvs) * 1e9
+        return (d < self.cfg.crash_distance_m).any(axis=(1, 2, 3))
+
+    # ------------------------------------------------------------------ observation
+    def _observe(self, rows: NDArray[np.int64], events: Any) -> NDArray[np.float32]:
+        """Paper Eq. (5) for environments ``rows``: (len(rows), n_auvs, D) float32."""
+        N, S = self.n_auvs, self.n_sonar
+        R = rows.size
+        vidx = (rows[:, None] * N + np.arange(N)).reshape(-1)
+        eta = self.eta[vidx].reshape(R, N, 6)
+        nu = self.nu[vidx].reshape(R, N, 6)
+        sn = self.sensors
+        goal_true = self._goal(rows)
+        n_goal = goal_true.shape[1] if self._goal_is_target else 0
+        # one block of standard normals per environment, in a fixed order
+        need = {"usbl": 3 * (N + n_goal) if self.opts.usbl and not sn.usbl.noiseless else 0,
+                "depth": 0 if sn.depth.noiseless else N,
+                "att": 0 if sn.imu.noiseless else 3 * N,
+                "gyro": 0 if sn.imu.noiseless else 3 * N,
+                "sonar": 0 if sn.sonar.noiseless else S * N}
+        total = sum(need.values())
+        z = np.zeros((R, total))
+        if total:
+            for i, e in enumerate(rows):
+                z[i] = self.rngs[e].standard_normal(total)
+        cut, off = {}, 0
+        for k, n in need.items():
+            cut[k] = z[:, off:off + n]
+            off += n
+        pos = eta[..., :3]
+        pos_obs = pos
+        goal = goal_true
+        if self.opts.usbl:
+            usv = self.usv_xy[rows]
+            pts = pos if not n_goal else np.concatenate([pos, goal_true], axis=1)
+            r = slant_range(usv, pts)
+            valid = r <= sn.usbl.max_range
+            fix = pts.copy()
+            if need["usbl"]:
+                fix = fix + cut["usbl"].reshape(pts.shape) * self._usbl.sigma(r)[..., None]
+            prev = self.pos_est[rows]
+            own = np.where(valid[:, :N, None], fix[:, :N], prev)
+            self.pos_est[rows] = own
+            pos_obs = own
+            if n_goal:
+                goal = np.where(valid[:, N:, None], fix[:, N:], goal_true)
+        z_meas = pos[..., 2].copy()
+        if need["depth"]:
+            z_meas = z_meas + sn.depth.bias + sn.depth.noise_std * cut["depth"]
+        eta_obs = eta.copy()
+        eta_obs[..., :2] = pos_obs[..., :2]
+        eta_obs[..., 2] = z_meas
+        pos_obs = eta_obs[..., :3]
+        seabed = self.seabed(pos[..., :2])
+        vw = self.vw_obs[vidx].reshape(R, N, 3)
+        v_body = ob.to_body(eta, vw)
+        if not sn.adcp.noiseless:
+            v_body = v_body + np.asarray(sn.adcp.bias)
+        q = euler_to_quaternion(eta[..., 3:6])
+        rates = nu.copy()
+        if need["att"]:
+            rv = np.deg2rad(sn.imu.attitude_noise_deg) * cut["att"].reshape(R, N, 3)
+            ang = np.linalg.norm(rv, axis=-1, keepdims=True)
+            axis = np.divide(rv, ang, out=np.zeros_like(rv), where=ang > 0)
+            dq = np.concatenate([np.cos(0.5 * ang), axis * np.sin(0.5 * ang)], axis=-1)
+            q = quaternion_multiply(q, dq)
+            q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+            q = np.where(q[..., :1] < 0.0, -q, q)
+            rates[..., 3:6] += np.asarray(sn.imu.gyro_bias) + sn.imu.gyro_noise_std * cut[
+                "gyro"].reshape(R, N, 3)
+        ranges = np.empty((R * N, S))
+        e_c = np.ascontiguousarray(eta.reshape(R * N, 6))
+        b = self.bathy
+        sonar_ranges(e_c, self.beams, b.depth, b.x0, b.y0, b.dx, b.dy, self.obstacles.center,
+                     self.obstacles.radius, sn.sonar.max_range, sn.sonar.step, ranges)
+        ranges = ranges.reshape(R, N, S)
+        if need["sonar"]:
+            sd = np.hypot(sn.sonar.noise_std, sn.sonar.noise_frac * ranges)
+            noisy = np.clip(ranges + cut["sonar"].reshape(R, N, S) * sd, 0.0,
+                            sn.sonar.max_range)
+            ranges = np.where(ranges < sn.sonar.max_range, noisy, ranges)
+        sc = self.scales
+        parts = [
+            ob.goal_offset(eta_obs, goal, sc),
+            ob.water_velocity(eta, v_body, sc, "body"),
+            ob.depth_features(z_meas, seabed, sc),
+            q,
+            ob.angular_rates(rates, sc),
+            ob.sonar_features(ranges, sc),
+            ob.other_auvs(eta_obs, pos_obs, sc),
+            ob.task_features(self._task_obs(rows, eta, events)),
+        ]
+        obs = np.concatenate(parts, axis=-1)
+        return np.clip(np.nan_to_num(obs), -1.0, 1.0).astype(np.float32)
+
+    _goal_is_target: ClassVar[bool] = False
+
+    # ------------------------------------------------------------------ task hooks (abstract)
+    def _task_reset(self, rng: np.random.Generator) -> tuple[Any, F64]:  # pragma: no cover
+        raise NotImplementedError
+
+    def _task_set_rows(self, rows: NDArray[np.int64], parts: list[Any]) -> None:  # pragma: no cover
+        raise NotImplementedError
+
+    def _task_step(self, rng: Any, end: F64, seabed_end: F64, power: F64, altitude: F64,
+                   positions: F64
+                   ) -> tuple[dict[str, F64], F64, dict[str, Any]]:  # pragma: no cover
+        raise NotImplementedError
+
+    def _task_obs(self, rows: NDArray[np.int64], eta: F64, events: Any) -> F64:  # pragma: no cover
+        raise NotImplementedError
+
+    def _goal(self, rows: NDArray[np.int64]) -> F64:  # pragma: no cover
+        raise NotImplementedError
+
+    def _hovering(self) -> NDArray[np.bool_]:
+        return np.zeros((self.n_envs, self.n_auvs), dtype=bool)
+
+    def _area(self) -> tuple[float, float]:  # pragma: no cover
+        raise NotImplementedError
+
+    def summary(self) -> dict[str, F64]:  # pragma: no cover
+        """Per-environment episode metrics so far, each (n_envs,)."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ recording
+    def _record_start(self) -> None:
+        e = self.record_env
+        assert e is not None
+        self._rec = {k: [] for k in ("t", "pos", "euler", "commands", "target", "usv",
+                                     "service_t", "service_node", "service_auv", "wave_t",
+                                     "wave_eta")}
+        self._record_sample(e)
+
+    def _record_sample(self, e: int) -> None:
+        N = self.n_auvs
+        eta = self.eta[e * N:(e + 1) * N]
+        r = self._rec
+        r["t"].append(float(self.time_s[e]))
+        r["pos"].append(eta[:, :3].copy())
+        r["euler"].append(eta[:, 3:6].copy())
+        r["commands"].append(self.ua[e * N:(e + 1) * N].copy())
+        r["usv"].append(self.usv_xy[e].copy())
+        tgt = self._record_target(e)
+        if tgt is not None:
+            r["target"].append(tgt)
+        sea = self.seas_obj[e]
+        t = float(self.time_s[e])
+        if sea is not None and sea.waves is not None and (
+                not r["wave_t"] or t - r["wave_t"][-1] >= _WAVE_EVERY_S - 1e-9):
+            ax, ay = self._area()
+            gx, gy = np.linspace(0.0, ax, _WAVE_GRID), np.linspace(0.0, ay, _WAVE_GRID)
+            X, Y = np.meshgrid(gx, gy)
+            xy = np.stack([X.ravel(), Y.ravel()], axis=-1)
+            r["wave_t"].append(t)
+            r["wave_eta"].append(sea.elevation(xy, t).reshape(_WAVE_GRID, _WAVE_GRID))
+
+    def _record_target(self, e: int) -> F64 | None:
+        return None
+
+    def _record_step(self, info: dict[str, Any]) -> None:
+        e = self.record_env
+        assert e is not None
+        if not self._rec:
+            return
+        self._record_sample(e)
+        served = info.get("served")
+        node = info.get("served_node")
+        if served is not None:
+            for i in np.flatnonzero(served[e]):
+                self._rec["service_t"].append(float(self.time_s[e]))
+                self._rec["service_node"].append(int(node[e, i]))
+                self._rec["service_auv"].append(int(i))
+
+    def record(self, metadata: dict[str, Any] | None = None) -> EpisodeRecord:
+        """The recorded episode of environment :attr:`record_env` so far, one sample per RL step.
+
+        Raises:
+            ConfigError: nothing was recorded (no reset yet, or a batch without ``record_env``).
+        """
+        e = self.record_env
+        if e is None or not self._rec:
+            raise ConfigError("record", "no episode recorded yet: call reset() first")
+        r = self._rec
+        b = self.bathy
+        nx, ny = b.shape
+        meta = {"sea": self.opts.sea, "controller": self.opts.controller,
+                "n_auvs": self.n_auvs, "usbl": self.opts.usbl, "noise": self.opts.noise,
+                "episode_s": float(self.cfg.episode_s)}
+        meta.update(metadata or {})
+        kwargs: dict[str, Any] = dict(
+            task=self.task_name,
+            t=np.asarray(r["t"]),
+            pos=np.stack(r["pos"]),
+            euler=np.stack(r["euler"]),
+            seabed_x=b.x0 + b.dx * np.arange(nx),
+            seabed_y=b.y0 + b.dy * np.arange(ny),
+            seabed_depth=b.depth.T,
+            commands=np.stack(r["commands"]),
+            command_names=("delta_r [rad]", "delta_s [rad]", "n [rpm]"),
+            usv=np.stack(r["usv"]),
+            metadata=meta,
+        )
+        if r["target"]:
+            kwargs["target"] = np.stack(r["target"])
+        if self.obstacles.count:
+            kwargs["obstacles"] = np.column_stack([self.obstacles.center, self.obstacles.radius])
+        if r["wave_t"]:
+            ax, ay = self._area()
+            kwargs.update(wave_t=np.asarray(r["wave_t"]),
+                          wave_x=np.linspace(0.0, ax, _WAVE_GRID),
+                          wave_y=np.linspace(0.0, ay, _WAVE_GRID),
+                          wave_eta=np.stack(r["wave_eta"]))
+        kwargs.update(self._record_extra(e))
+        return EpisodeRecord(**kwargs)
+
+    def _record_extra(self, e: int) -> dict[str, Any]:
+        return {}
+
+
+class DataCollectionCore(BatchedCore):
+    """Batched 3D data collection (:mod:`auvlab.tasks.data_collection`)."""
+
+    task_name = "data_collection"
+
+    def _task_config(self) -> dc.DataCollectionConfig:
+        return self._merged_task(dc.DataCollectionConfig, dc.RewardWeights)
+
+    def _terrain_config(self) -> TerrainConfig:
+        return TerrainConfig(size_n=self.cfg.area_x_m, size_e=self.cfg.area_y_m)
+
+    def _area(self) -> tuple[float, float]:
+        return float(self.cfg.area_x_m), float(self.cfg.area_y_m)
+
+    def _alloc(self) -> None:
+        super()._alloc()
+        E, N = self.n_envs, self.n_auvs
+        M = self.cfg.n_nodes
+        self.state = dc.DataCollectionState(
+            nodes=dc.NodeField(np.zeros((E, M, 3)), np.ones((E, M)), np.zeros((E, M))),
+            targets=np.tile(np.arange(N, dtype=np.int64), (E, 1)),
+            hover_s=np.zeros((E, N)),
+            time_s=np.zeros(E),
+        )
+        self.metrics = dc.init_metrics(E, N)
+        self.last_events = self._no_events(E)
+
+    def _no_events(self, n: int) -> dc.DataCollectionEvents:
+        N = self.n_auvs
+        return dc.DataCollectionEvents(
+            served=np.zeros((n, N), dtype=bool),
+            served_node=np.full((n, N), -1, dtype=np.int64),
+            link_rate_bps=np.zeros((n, N)),
+            hover_assigned_s=np.zeros((n, N)),
+            retargeted=np.zeros((n, N), dtype=bool),
+            overflows=np.zeros(n, dtype=np.int64),
+        )
+
+    def _task_reset(self, rng: np.random.Generator) -> tuple[Any, F64]:
+        return dc.reset(self.cfg, rng, 1, self.seabed)
+
+    def _task_set_rows(self, rows: NDArray[np.int64], parts: list[Any]) -> None:
+        new = _concat_rows(parts)
+        self.state = _set_rows(self.state, rows, new)
+        self.metrics = _set_rows(self.metrics, rows, dc.init_metrics(rows.size, self.n_auvs))
+        self.last_events = _set_rows(self.last_events, rows, self._no_events(rows.size))
+
+    def _hovering(self) -> NDArray[np.bool_]:
+        return self.state.hovering
+
+    def _goal(self, rows: NDArray[np.int64]) -> F64:
+        nodes = self.state.nodes.positions[rows]
+        return nodes[np.arange(rows.size)[:, None], self.state.targets[rows]]
+
+    def _task_step(self, rng: Any, end: F64, seabed_end: F64, power: F64, altitude: F64,
+                   positions: F64) -> tuple[dict[str, F64], F64, dict[str, Any]]:
+        cfg = self.cfg
+        hovering_before = self.state.hovering
+        state, events = dc.step(cfg, self.state, rng, end)
+        terms = dc.reward_terms(cfg, state, events, end, seabed_end, power.mean(axis=-1))
+        reward = dc.reward(cfg, terms)
+        self.metrics = dc.update_metrics(cfg, self.metrics, events, power_w=power,
+                                         altitude_m=altitude, positions=positions)
+        if events.served.any():
+            self.hold = np.where(events.served[..., None], end, self.hold)
+        self.state = state
+        self.last_events = events
+        info = {"served": events.served, "served_node": events.served_node,
+                "hovering": state.hovering, "action_ignored": hovering_before,
+                "targets": state.targets.copy(), "overflows": events.overflows,
+                "_events": events}
+        return terms, reward, info
+
+    def _task_obs(self, rows: NDArray[np.int64], eta: F64, events: Any) -> F64:
+        ev = _take_rows(events if events is not None else self.last_events, rows)
+        return dc.task_features(self.cfg, _take_rows(self.state, rows), ev)
+
+    def summary(self) -> dict[str, F64]:
+        """Per-environment episode metrics so far (SSN, EC, DT, ...), each (n_envs,)."""
+        return dc.summary(self.metrics)
+
+    def _record_extra(self, e: int) -> dict[str, Any]:
+        r = self._rec
+        return {"nodes": self.state.nodes.positions[e].copy(),
+                "service_t": np.asarray(r["service_t"], dtype=np.float64),
+                "service_node": np.asarray(r["service_node"], dtype=np.int64),
+                "service_auv": np.asarray(r["service_auv"], dtype=np.int64)}
+
+
+class TargetTrackingCore(BatchedCore):
+    """Batched 3D target tracking (:mod:`auvlab.tasks.target_tracking`)."""
+
+    task_name = "target_tracking"
+    _goal_is_target = True
+
+    def _task_config(self) -> tt.TargetTrackingConfig:
+        return self._merged_task(tt.TargetTrackingConfig, tt.TrackingRewardWeights)
+
+    def _terrain_config(self) -> TerrainConfig:
+        return TRACKING_TERRAIN.model_copy(
+            update={"size_n": self.cfg.region_x_m, "size_e": self.cfg.region_y_m})
+
+    def _obstacle_configs(self) -> tuple[CylinderConfig, ...]:
+        return tuple(CylinderConfig(north=c.x_m, east=c.y_m, radius=c.radius_m)
+                     for c in self.cfg.obstacles)
+
+    def _area(self) -> tuple[float, float]:
+        return float(self.cfg.region_x_m), float(self.cfg.region_y_m)
+
+    def _alloc(self) -> None:
+        super()._alloc()
+        E, N = self.n_envs, self.n_auvs
+        z = np.zeros(E)
+        self.target = tt.TargetState(np.zeros((E, 3)), z.copy(), z.copy(), z.copy(), z.copy(),
+                                     z.copy())
+        self.metrics = tt.init_metrics(E, N)
+
+    def _task_reset(self, rng: np.random.Generator) -> tuple[Any, F64]:
+        return tt.reset(self.cfg, rng, 1)
+
+    def _task_set_rows(self, rows: NDArray[np.int64], parts: list[Any]) -> None:
+        self.target = _set_rows(self.target, rows, _concat_rows(parts))
+        self.metrics = _set_rows(self.metrics, rows, tt.init_metrics(rows.size, self.n_auvs))
+
+    def _goal(self, rows: NDArray[np.int64]) -> F64:
+        return self.target.position[rows][:, None, :]
+
+    def _collided(self, pos_sub: F64) -> NDArray[np.bool_]:
+        hit = super()._collided(pos_sub)
+        if self.obstacles.count:
+            s = tt.obstacle_surface_distance(self.cfg, pos_sub[..., :2])
+            hit |= (s <= 0.0).any(axis=(1, 2, 3))
+        return hit
+
+    def _task_step(self, rng: Any, end: F64, seabed_end: F64, power: F64, altitude: F64,
+                   positions: F64) -> tuple[dict[str, F64], F64, dict[str, Any]]:
+        cfg = self.cfg
+        self.target = tt.step_target(cfg, self.target, rng, self.rl_dt)
+        terms = tt.reward_terms(cfg, self.target.position, end, seabed_end, power.mean(axis=-1))
+        reward = tt.reward(cfg, terms)
+        self.metrics = tt.update_metrics(cfg, self.metrics, target_pos=self.target.position,
+                                         power_w=power, altitude_m=altitude, positions=positions)
+        d = np.linalg.norm(end - self.target.position[:, None, :], axis=-1)
+        info = {"target_distance_m": d, "target": self.target.position.copy()}
+        return terms, reward, info
+
+    def _task_obs(self, rows: NDArray[np.int64], eta: F64, events: Any) -> F64:
+        return tt.task_features(self.cfg, _take_rows(self.target, rows), eta)
+
+    def summary(self) -> dict[str, F64]:
+        """Per-environment episode metrics so far (tracking distance, time in range, ...)."""
+        return tt.summary(self.metrics)
+
+    def _record_target(self, e: int) -> F64 | None:
+        return self.target.position[e].copy()
+
+
+#: task name -> core class.
+CORES: dict[str, type[BatchedCore]] = {
+    "data_collection": DataCollectionCore,
+    "target_tracking": TargetTrackingCore,
+}

@@ -1,0 +1,182 @@
+"""Gymnasium, PettingZoo and VectorEnv adapters: checkers, determinism, spaces, solvability."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import parallel_api_test
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import auvlab.envs
+from auvlab.envs.data_collection import DataCollectionEnv
+from auvlab.envs.parallel import DataCollectionParallelEnv, TargetTrackingParallelEnv
+from auvlab.envs.vector import DataCollectionVectorEnv, TargetTrackingVectorEnv
+from auvlab.errors import ConfigError
+
+IDS = list(auvlab.envs.ENV_IDS)
+SHORT = {"episode_s": 12.0}
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_and_sb3_checkers(env_id: str) -> None:
+    env = gym.make(env_id, **SHORT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", category=UserWarning)
+        check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped, warn=True)
+
+
+@pytest.mark.parametrize("cls", [DataCollectionParallelEnv, TargetTrackingParallelEnv])
+def test_pettingzoo_parallel_api(cls: type) -> None:
+    parallel_api_test(cls(**SHORT), num_cycles=20)
+
+
+def test_registered_with_vector_entry_point() -> None:
+    for env_id in IDS:
+        spec = gym.spec(env_id)
+        assert spec.vector_entry_point is not None and spec.max_episode_steps == 1000
+    venv = gym.make_vec(IDS[0], num_envs=2, vectorization_mode="vector_entry_point", **SHORT)
+    assert isinstance(venv, DataCollectionVectorEnv)
+
+
+def _rollout(env: gym.Env, seed: int, n: int) -> list[np.ndarray]:
+    obs, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    out = [obs]
+    for _ in range(n):
+        obs, r, term, trunc, _ = env.step(env.action_space.sample())
+        out += [obs, np.array([r])]
+        if term or trunc:
+            obs, _ = env.reset()
+            out.append(obs)
+    return out
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("sea", ["es"])
+def test_same_seed_same_episode_bit_for_bit(env_id: str, sea: str) -> None:
+    a = _rollout(gym.make(env_id, sea=sea, usbl=True, **SHORT), 7, 30)
+    b = _rollout(gym.make(env_id, sea=sea, usbl=True, **SHORT), 7, 30)
+    c = _rollout(gym.make(env_id, sea=sea, usbl=True, **SHORT), 8, 30)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert not all(np.array_equal(x, y) for x, y in zip(a, c, strict=True))
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("controller", ["s-surface", "pid", "pvs", "ideal"])
+def test_observation_stays_in_space(env_id: str, controller: str) -> None:
+    env = gym.make(env_id, sea="ves", controller=controller, usbl=True, episode_s=25.0)
+    obs, _ = env.reset(seed=1)
+    env.action_space.seed(1)
+    for _ in range(40):
+        assert env.observation_space.contains(obs)
+        obs, r, term, trunc, info = env.step(env.action_space.sample())
+        assert math.isfinite(r)
+        terms = info["reward_terms"]
+        weighted = sum(info["reward_weighted"][k] for k in terms)
+        np.testing.assert_allclose(weighted, info["reward_per_auv"], rtol=1e-12, atol=1e-12)
+        if term or trunc:
+            obs, _ = env.reset()
+
+
+@pytest.mark.parametrize("task", ["data_collection", "target_tracking"])
+def test_vector_env_equals_single_envs(task: str) -> None:
+    vcls = {"data_collection": DataCollectionVectorEnv,
+            "target_tracking": TargetTrackingVectorEnv}[task]
+    env_id = {"data_collection": IDS[0], "target_tracking": IDS[1]}[task]
+    n, steps = 3, 14
+    venv = vcls(num_envs=n, sea="es", episode_s=6.0)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (steps, n, venv.single_action_space.shape[0]))
+    vo, _ = venv.reset(seed=10)
+    v_obs, v_rew, v_done = [vo], [], []
+    for k in range(steps):
+        o, r, te, tr, _ = venv.step(actions[k])
+        v_obs.append(o)
+        v_rew.append(r)
+        v_done.append(te | tr)
+    for i in range(n):
+        env = gym.make(env_id, sea="es", episode_s=6.0).unwrapped
+        o, _ = env.reset(seed=10 + i)
+        np.testing.assert_array_equal(o, v_obs[0][i])
+        done = False
+        for k in range(steps):
+            if done:  # NEXT_STEP autoreset: this step resets, action ignored
+                o, _ = env.reset()
+                r, done = 0.0, False
+            else:
+                o, r, te, tr, _ = env.step(actions[k, i])
+                done = te or tr
+            np.testing.assert_array_equal(o, v_obs[k + 1][i])
+            assert r == v_rew[k][i]
+            assert done == v_done[k][i]
+
+
+def _waypoint_policy(env: DataCollectionEnv) -> np.ndarray:
+    """Head for the target node: yaw rate ∝ bearing error, pitch ∝ depth error, full rpm."""
+    core = env.core
+    goal = core._goal(np.array([0]))[0]  # (N, 3) target nodes
+    eta = core.eta
+    act = np.zeros((core.n_auvs, 3))
+    for i in range(core.n_auvs):
+        d = goal[i] - eta[i, :3]
+        bearing = math.atan2(d[1], d[0])
+        err = (bearing - eta[i, 5] + math.pi) % (2 * math.pi) - math.pi
+        z_goal = min(goal[i, 2], core.seabed(eta[i, :2])) - 9.0  # ~9 m above the seabed
+        act[i, 0] = np.clip(-(z_goal - eta[i, 2]) / 10.0, -1.0, 1.0)  # deeper goal: nose down
+        act[i, 1] = np.clip(2.0 * err, -1.0, 1.0)
+        act[i, 2] = 1.0
+    return act.reshape(-1)
+
+
+def test_scripted_waypoint_policy_serves_nodes_in_calm_water() -> None:
+    env = gym.make(IDS[0], sea="calm", controller="s-surface", n_auvs=1, noise=False,
+                   episode_s=240.0).unwrapped
+    env.reset(seed=0)
+    served, hovered_still = 0, True
+    for _ in range(240):
+        _, _, term, trunc, info = env.step(_waypoint_policy(env))
+        served += int(info["served"].sum())
+        if info["action_ignored"].any():  # hovering: the AUV holds station near the node
+            hold = env.core.hold[0, 0]
+            # it coasts in from 2.5 m/s with the propeller stopped, then is held there
+            hovered_still &= bool(np.hypot(*(env.core.eta[0, :2] - hold[:2])) < 45.0)
+        assert not term
+        if trunc:
+            break
+    assert served >= 1
+    assert hovered_still
+    assert env.core.summary()["ssn"][0] == served
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [({"n_auvs": 0}, "n_auvs"), ({"sea": "stormy"}, "sea"), ({"controller": "lqr"}, "controller"),
+     ({"weights": {"energy": -1.0}}, "weights.energy"), ({"bogus": 1}, "bogus"),
+     ({"controller_gains": {"r_max": -1.0}}, "s-surface.r_max")],
+)
+def test_invalid_options_fail_clearly(kwargs: dict, field: str) -> None:
+    with pytest.raises(ConfigError) as exc:
+        DataCollectionEnv(**kwargs)
+    assert exc.value.field == field
+
+
+def test_render_and_record() -> None:
+    env = gym.make(IDS[0], render_mode="rgb_array", episode_s=5.0)
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(env.action_space.sample())
+    img = env.render()
+    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
+    rec = env.unwrapped.record()
+    assert rec.task == "data_collection" and rec.n_steps == 6 and rec.nodes is not None
+    tt = gym.make(IDS[1], render_mode="rgb_array", episode_s=5.0)
+    tt.reset(seed=0)
+    tt.step(tt.action_space.sample())
+    assert tt.render().shape[2] == 3
+    assert tt.unwrapped.record().target is not None
