@@ -60,9 +60,13 @@ __all__ = [
     "pack_reference",
     "validate_inputs",
     "wrap_angle",
+    "clip",
     "depth_rate",
+    "euler_rates",
     "water_in_body",
     "rate_limit",
+    "integrate_heading",
+    "propeller_command",
 ]
 
 N_REF = 8
@@ -390,12 +394,32 @@ def wrap_angle(a: float) -> float:
 
 
 @njit(cache=True, inline="always")
+def clip(x: float, lo: float, hi: float) -> float:
+    """``min(max(x, lo), hi)`` (NaN stays NaN)."""
+    return min(max(x, lo), hi)
+
+
+@njit(cache=True, inline="always")
 def depth_rate(eta: np.ndarray, nu: np.ndarray) -> float:
     """Depth rate z_dot = third row of J_1(Theta) nu_1 (Fossen 2021 Eq. 2.18) [m/s]."""
     phi = eta[3]
     theta = eta[4]
     return (-math.sin(theta) * nu[0] + math.cos(theta) * math.sin(phi) * nu[1]
             + math.cos(theta) * math.cos(phi) * nu[2])
+
+
+@njit(cache=True, inline="always")
+def euler_rates(eta: np.ndarray, nu: np.ndarray) -> tuple[float, float]:
+    """Pitch and yaw rates (theta_dot, psi_dot) [rad/s] from the body rates q, r.
+
+    Rows 2 and 3 of T(Theta) (Fossen 2021 Eq. 2.29), which do not involve p; cos(theta) is
+    floored at 1e-3 so psi_dot stays finite near +-90 deg pitch.
+    """
+    phi, theta = eta[3], eta[4]
+    q, r = nu[4], nu[5]
+    theta_dot = q * math.cos(phi) - r * math.sin(phi)
+    psi_dot = (q * math.sin(phi) + r * math.cos(phi)) / max(math.cos(theta), 1e-3)
+    return theta_dot, psi_dot
 
 
 @njit(cache=True, inline="always")
@@ -432,3 +456,33 @@ def rate_limit(x: float, target: float, rate: float, dt: float) -> float:
     if d < -step:
         return x - step
     return target
+
+
+@njit(cache=True, inline="always")
+def integrate_heading(
+    psi_d: float, psi: float, rate: float, e_max: float, dt: float
+) -> tuple[float, float]:
+    """One step of a heading reference integrated from a rate, kept near the vehicle.
+
+    The error ``e = clip(ssa(psi_d - psi), +-e_max)`` bounds the reference to ``e_max`` of the
+    heading (anti-windup: a turn the vehicle cannot follow does not wind up), then the reference
+    advances by ``dt * rate``.
+
+    Args:
+        psi_d: heading reference before the step [rad]. psi: vehicle heading [rad].
+        rate: reference rate [rad/s]. e_max: bound on |psi_d - psi| [rad]. dt: step [s].
+
+    Returns:
+        ``(e, psi_d_next)``: the bounded error [rad] and the next reference, wrapped [rad].
+    """
+    e = clip(wrap_angle(psi_d - psi), -e_max, e_max)
+    return e, wrap_angle(psi + e + dt * rate)
+
+
+@njit(cache=True, inline="always")
+def propeller_command(n_prev: float, n_ref: float, n_max: float, rate: float, dt: float) -> float:
+    """Propeller command [rpm]: ``n_ref`` clipped to [0, n_max], then slew-limited from ``n_prev``.
+
+    Every law ends with this (:class:`PropellerConfig`); the result is the law's new rpm state.
+    """
+    return rate_limit(n_prev, clip(n_ref, 0.0, n_max), rate, dt)

@@ -40,7 +40,9 @@ from auvlab.control.base import (
     LawController,
     PropellerConfig,
     depth_rate,
-    rate_limit,
+    euler_rates,
+    integrate_heading,
+    propeller_command,
     wrap_angle,
 )
 
@@ -119,8 +121,7 @@ def pid_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-u
 
     ``vw_meas`` is unused: the PID has no disturbance feed-forward.
     """
-    phi, theta, psi = eta[3], eta[4], eta[5]
-    q, r = nu[4], nu[5]
+    theta, psi = eta[4], eta[5]
     d_max = cp[CP_DMAX]
     th_max = cp[CP_THMAX]
     if cs[CS_INIT] == 0.0:
@@ -128,8 +129,7 @@ def pid_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-u
         cs[CS_PSI_D] = psi
         cs[CS_TH_X] = min(max(ref[REF_THETA], -th_max), th_max)
         cs[CS_N] = ua[2]
-    psi_dot = (q * math.sin(phi) + r * math.cos(phi)) / max(math.cos(theta), 1e-3)
-    theta_dot = q * math.cos(phi) - r * math.sin(phi)
+    theta_dot, psi_dot = euler_rates(eta, nu)
     r_max = cp[CP_RMAX]
     r_d = min(max(ref[REF_PSI_DOT], -r_max), r_max)
     # ---- yaw ----
@@ -137,9 +137,7 @@ def pid_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-u
         e_psi = wrap_angle(ref[REF_PSI] - psi)
         cs[CS_PSI_D] = ref[REF_PSI]
     else:
-        e_max = cp[CP_EPSIMAX]
-        e_psi = min(max(wrap_angle(cs[CS_PSI_D] - psi), -e_max), e_max)
-        cs[CS_PSI_D] = wrap_angle(psi + e_psi + dt * r_d)
+        e_psi, cs[CS_PSI_D] = integrate_heading(cs[CS_PSI_D], psi, r_d, cp[CP_EPSIMAX], dt)
     uc_out[0] = _pid(cp, cs, CP_YKP, CS_IY, e_psi, r_d - psi_dot, dt, d_max)
     # ---- depth or pitch ----
     if ref[REF_DEPTH_MODE] > 0.5:
@@ -153,8 +151,7 @@ def pid_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-u
         cs[CS_TH_X] += (theta_d - cs[CS_TH_X]) * (1.0 - math.exp(-dt / tf))
         uc_out[1] = -_pid(cp, cs, CP_PKP, CS_IP, theta_d - theta, theta_dot_d - theta_dot, dt,
                           d_max)
-    n_ref = min(max(ref[REF_N], 0.0), cp[CP_NMAX])
-    cs[CS_N] = rate_limit(cs[CS_N], n_ref, cp[CP_NRATE], dt)
+    cs[CS_N] = propeller_command(cs[CS_N], ref[REF_N], cp[CP_NMAX], cp[CP_NRATE], dt)
     uc_out[2] = cs[CS_N]
 
 

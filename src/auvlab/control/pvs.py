@@ -52,7 +52,8 @@ from auvlab.control.base import (
     ActuatorLimits,
     LawController,
     PropellerConfig,
-    rate_limit,
+    integrate_heading,
+    propeller_command,
     wrap_angle,
 )
 
@@ -138,9 +139,7 @@ def pvs_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-u
         psi_ref = ref[REF_PSI]
     else:
         r_cmd = min(max(ref[REF_PSI_DOT], -cp[CP_RMAX]), cp[CP_RMAX])
-        e_max = cp[CP_EPSIMAX]
-        e = min(max(wrap_angle(cs[CS_PSI_REF] - psi), -e_max), e_max)
-        cs[CS_PSI_REF] = wrap_angle(psi + e + dt * r_cmd)
+        _, cs[CS_PSI_REF] = integrate_heading(cs[CS_PSI_REF], psi, r_cmd, cp[CP_EPSIMAX], dt)
         psi_ref = cs[CS_PSI_REF]
     if ref[REF_DEPTH_MODE] > 0.5:
         z_ref = ref[REF_Z]
@@ -182,8 +181,7 @@ def pvs_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-u
     d_max = cp[CP_DMAX]
     uc_out[0] = min(max(delta_r, -d_max), d_max)
     uc_out[1] = min(max(-delta_s, -d_max), d_max)
-    n_ref = min(max(ref[REF_N], 0.0), cp[CP_NMAX])
-    cs[CS_N] = rate_limit(cs[CS_N], n_ref, cp[CP_NRATE], dt)
+    cs[CS_N] = propeller_command(cs[CS_N], ref[REF_N], cp[CP_NMAX], cp[CP_NRATE], dt)
     uc_out[2] = cs[CS_N]
 
 

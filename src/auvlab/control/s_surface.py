@@ -63,7 +63,10 @@ from auvlab.control.base import (
     LawController,
     NominalModel,
     PropellerConfig,
-    rate_limit,
+    clip,
+    euler_rates,
+    integrate_heading,
+    propeller_command,
     water_in_body,
     wrap_angle,
 )
@@ -167,11 +170,6 @@ def s_surface(zeta1: float, zeta2: float, e: float, e_dot: float) -> float:
     return math.tanh(0.5 * (zeta1 * e + zeta2 * e_dot))
 
 
-@njit(cache=True, inline="always")
-def _clip(x: float, lo: float, hi: float) -> float:
-    return min(max(x, lo), hi)
-
-
 @njit(cache=True)
 def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-untyped-def]
     """One control step of the S-surface controller for one vehicle (paper Eq. (8)).
@@ -187,14 +185,13 @@ def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignor
         uc_out: (3,) output, commanded [rudder rad, stern plane rad, rpm].
     """
     phi, theta, psi = eta[3], eta[4], eta[5]
-    q, r = nu[4], nu[5]
     depth_mode = ref[REF_DEPTH_MODE] > 0.5
     heading_mode = ref[REF_HEADING_MODE] > 0.5
     th_max = cp[CP_THMAX]
     if cs[CS_INIT] == 0.0:
         cs[CS_INIT] = 1.0
         cs[CS_PSI_D] = psi
-        cs[CS_TH_X] = theta if depth_mode else _clip(ref[REF_THETA], -th_max, th_max)
+        cs[CS_TH_X] = theta if depth_mode else clip(ref[REF_THETA], -th_max, th_max)
         cs[CS_N] = ua[2]
         cs[CS_VN], cs[CS_VE], cs[CS_VD] = vw_meas[0], vw_meas[1], vw_meas[2]
     # current in body axes (Fossen 2021 Eq. 10.7), only if Delta-u may use the ADCP; the ADCP
@@ -212,29 +209,23 @@ def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignor
     q_v = 0.5 * cp[CP_RHO] * max(ur * ur + wr * wr, umin2) * cp[CP_AFIN] * cp[CP_XFIN]
     d_max = cp[CP_DMAX]
     cth = math.cos(theta)
-    psi_dot = (q * math.sin(phi) + r * math.cos(phi)) / max(cth, 1e-3)
-    theta_dot = q * math.cos(phi) - r * math.sin(phi)
+    theta_dot, psi_dot = euler_rates(eta, nu)
 
     # ---- yaw channel: heading reference psi_d integrated from the rate reference ----
     r_max = cp[CP_RMAX]
     if heading_mode:
-        r_d = _clip(ref[REF_PSI_DOT] + wrap_angle(ref[REF_PSI] - cs[CS_PSI_D]) / cp[CP_TPSI],
-                    -r_max, r_max)
+        r_d = clip(ref[REF_PSI_DOT] + wrap_angle(ref[REF_PSI] - cs[CS_PSI_D]) / cp[CP_TPSI],
+                   -r_max, r_max)
     else:
-        r_d = _clip(ref[REF_PSI_DOT], -r_max, r_max)
-    e_psi = wrap_angle(cs[CS_PSI_D] - psi)
-    e_max = cp[CP_EPSIMAX]
-    if e_psi > e_max:
-        e_psi = e_max
-    elif e_psi < -e_max:
-        e_psi = -e_max
+        r_d = clip(ref[REF_PSI_DOT], -r_max, r_max)
+    e_psi, psi_d_next = integrate_heading(cs[CS_PSI_D], psi, r_d, cp[CP_EPSIMAX], dt)
     u_yaw = s_surface(cp[CP_Z1Y], cp[CP_Z2Y], e_psi / cp[CP_ESY], (r_d - psi_dot) / cp[CP_EDSY])
     if cp[CP_FF] > 0.5:
         u_h = math.sqrt(max(ur * ur + vr * vr, umin2))
         n_need = (cp[CP_NR] + cp[CP_NRU] * u_h) * r_d + cp[CP_NRR] * r_d * abs(r_d)
         u_yaw += n_need / (q_h * cp[CP_CLR]) / d_max
-    uc_out[0] = d_max * _clip(u_yaw, -1.0, 1.0)
-    cs[CS_PSI_D] = wrap_angle(psi + e_psi + dt * r_d)
+    uc_out[0] = d_max * clip(u_yaw, -1.0, 1.0)
+    cs[CS_PSI_D] = psi_d_next
 
     # ---- pitch channel (depth outer loop in depth mode) ----
     if depth_mode:
@@ -244,9 +235,9 @@ def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignor
         # depth rate the current adds: z row of J_1(Theta) nu_c (Fossen 2021 Eq. 2.18)
         zdot_c = -math.sin(theta) * uc + cth * math.sin(phi) * vc + cth * math.cos(phi) * wc
         s_max = math.sin(th_max)
-        theta_d = -math.asin(_clip(s_gamma - zdot_c / u_r, -s_max, s_max))
+        theta_d = -math.asin(clip(s_gamma - zdot_c / u_r, -s_max, s_max))
     else:
-        theta_d = _clip(ref[REF_THETA], -th_max, th_max)
+        theta_d = clip(ref[REF_THETA], -th_max, th_max)
     tf = cp[CP_TF]
     theta_dot_d = (theta_d - cs[CS_TH_X]) / tf
     u_pitch = s_surface(cp[CP_Z1P], cp[CP_Z2P], (theta_d - theta) / cp[CP_ESP],
@@ -254,13 +245,12 @@ def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignor
     if cp[CP_FF] > 0.5:
         u_pitch += cp[CP_BG] * math.sin(theta_d) / (q_v * cp[CP_CLS]) / d_max
     # positive stern plane gives a nose-down moment: a nose-up demand is a negative deflection
-    uc_out[1] = -d_max * _clip(u_pitch, -1.0, 1.0)
+    uc_out[1] = -d_max * clip(u_pitch, -1.0, 1.0)
     # exact discretisation of x_dot = (theta_d - x) / tf (stable for any dt)
     cs[CS_TH_X] += (theta_d - cs[CS_TH_X]) * (1.0 - math.exp(-dt / tf))
 
     # ---- propeller: rpm reference through a rate limit ----
-    n_ref = _clip(ref[REF_N], 0.0, cp[CP_NMAX])
-    cs[CS_N] = rate_limit(cs[CS_N], n_ref, cp[CP_NRATE], dt)
+    cs[CS_N] = propeller_command(cs[CS_N], ref[REF_N], cp[CP_NMAX], cp[CP_NRATE], dt)
     uc_out[2] = cs[CS_N]
 
 

@@ -138,14 +138,14 @@ class Bathymetry:
     def _cell(self, xy: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
         xy = np.asarray(xy, dtype=np.float64)
         nx, ny = self.shape
-        fx = np.clip((xy[..., 0] - self.x0) / self.dx, 0.0, nx - 1.0)
-        fy = np.clip((xy[..., 1] - self.y0) / self.dy, 0.0, ny - 1.0)
+        gx = (xy[..., 0] - self.x0) / self.dx  # fractional grid indices
+        gy = (xy[..., 1] - self.y0) / self.dy
+        fx = np.clip(gx, 0.0, nx - 1.0)
+        fy = np.clip(gy, 0.0, ny - 1.0)
         i = np.minimum(fx.astype(np.int64), nx - 2)
         j = np.minimum(fy.astype(np.int64), ny - 2)
-        inside_x = ((xy[..., 0] - self.x0) / self.dx >= 0.0) & ((xy[..., 0] - self.x0) / self.dx
-                                                               <= nx - 1.0)
-        inside_y = ((xy[..., 1] - self.y0) / self.dy >= 0.0) & ((xy[..., 1] - self.y0) / self.dy
-                                                               <= ny - 1.0)
+        inside_x = (gx >= 0.0) & (gx <= nx - 1.0)
+        inside_y = (gy >= 0.0) & (gy <= ny - 1.0)
         return i, j, fx - i, fy - j, inside_x, inside_y
 
     def depth_at(self, xy: Array) -> Array:

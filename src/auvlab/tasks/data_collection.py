@@ -32,14 +32,19 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import Field, ValidationInfo, field_validator
 
 from auvlab.config import StrictModel
-from auvlab.errors import SimulationError
 from auvlab.tasks.acoustics import AcousticLinkParams, link_rate
 from auvlab.tasks.energy import EnergyParams
-from auvlab.tasks.metrics import CommonMetrics, common_summary, init_common, update_common
+from auvlab.tasks.metrics import (
+    CommonMetrics,
+    auv_contact,
+    common_summary,
+    init_common,
+    update_common,
+)
+from auvlab.tasks.placement import MAX_DRAWS, place_separated
 from auvlab.tasks.rewards import (
     border_penalty,
     depth_band_penalty,
-    pairwise_distances,
     proximity_penalty,
     weighted_sum,
 )
@@ -72,9 +77,6 @@ __all__ = [
 
 SeabedDepthFn = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 """Seabed depth lookup: horizontal positions (..., 2) [m] -> depth (...) [m, positive down]."""
-
-_MAX_START_DRAWS = 10_000
-
 
 class RewardWeights(StrictModel):
     """λ of paper Eq. (7) for data collection; field names equal the reward-term names.
@@ -289,26 +291,17 @@ def sample_start_positions(
     Raises:
         SimulationError: no separated placement was found (too many AUVs for the area).
     """
-    xy = np.zeros((n_envs, cfg.n_auvs, 2))
-    for i in range(cfg.n_auvs):
-        todo = np.ones(n_envs, dtype=bool)
-        for _ in range(_MAX_START_DRAWS):
-            cand = _uniform_xy(rng, (n_envs,), cfg, cfg.start_margin_m)
-            if i > 0:
-                gap = np.linalg.norm(xy[:, :i] - cand[:, None], axis=-1).min(axis=-1)
-                ok = gap >= cfg.start_separation_m
-            else:
-                ok = np.ones(n_envs, dtype=bool)
-            take = todo & ok
-            xy[take, i] = cand[take]
-            todo &= ~take
-            if not todo.any():
-                break
-        else:
-            raise SimulationError(
-                f"no start for AUV {i} {cfg.start_separation_m} m from the others after "
-                f"{_MAX_START_DRAWS} draws; lower start_separation_m or n_auvs"
-            )
+    all_ok = np.ones(n_envs, dtype=bool)
+    xy = place_separated(
+        lambda: (_uniform_xy(rng, (n_envs,), cfg, cfg.start_margin_m), all_ok),
+        n_envs,
+        cfg.n_auvs,
+        cfg.start_separation_m,
+        lambda i: (
+            f"no start for AUV {i} {cfg.start_separation_m} m from the others after "
+            f"{MAX_DRAWS} draws; lower start_separation_m or n_auvs"
+        ),
+    )
     z = np.asarray(seabed_depth(xy), dtype=np.float64) - cfg.start_altitude_m
     return np.concatenate([xy, z[..., None]], axis=-1)
 
@@ -323,6 +316,21 @@ def node_distances(nodes: NodeField, auv_pos: ArrayLike) -> NDArray[np.float64]:
     p = np.asarray(auv_pos, dtype=np.float64)
     diff = p[:, :, None, :] - nodes.positions[:, None, :, :]
     return np.sqrt(np.einsum("...k,...k->...", diff, diff))
+
+
+def _target_distance(
+    nodes: NodeField, targets: NDArray[np.int64], p: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """3-D distance of each AUV to its own target: (n_envs, n_auvs) [m]."""
+    diff = p - nodes.positions[np.arange(p.shape[0])[:, None], targets]
+    return np.sqrt(np.einsum("...k,...k->...", diff, diff))
+
+
+def _target_fill(
+    cfg: DataCollectionConfig, nodes: NodeField, targets: NDArray[np.int64]
+) -> NDArray[np.float64]:
+    """Buffer fill in [0, 1] of each AUV's target node: (n_envs, n_auvs)."""
+    return nodes.buffers[np.arange(targets.shape[0])[:, None], targets] / cfg.buffer_capacity
 
 
 def initial_targets(cfg: DataCollectionConfig, nodes: NodeField) -> NDArray[np.int64]:
@@ -459,16 +467,13 @@ def step(
     hover_s = np.maximum(state.hover_s - cfg.rl_step_s, 0.0)
     finished = was_hovering & (hover_s <= 0.0)
 
-    rows = np.arange(p.shape[0])[:, None]
-    diff = p - nodes.positions[rows, state.targets]
-    dist = np.sqrt(np.einsum("...k,...k->...", diff, diff))
+    dist = _target_distance(nodes, state.targets, p)
     served = ~was_hovering & (dist < cfg.service_radius_m)
 
     duration = np.zeros_like(dist)
     rate = np.zeros_like(dist)
     if served.any():  # the link budget is only needed when a service starts
-        fill = nodes.buffers[rows, state.targets] / cfg.buffer_capacity
-        d_all, r_all = hover_duration(cfg, fill, dist)
+        d_all, r_all = hover_duration(cfg, _target_fill(cfg, nodes, state.targets), dist)
         duration = np.where(served, d_all, 0.0)
         rate = np.where(served, r_all, 0.0)
         hover_s = np.where(served, duration, hover_s)
@@ -520,9 +525,8 @@ def reward_terms(
         ``safe_distance_m`` [m].
     """
     p = np.asarray(auv_pos, dtype=np.float64)
-    diff = p - state.nodes.positions[np.arange(p.shape[0])[:, None], state.targets]
     return {
-        "waypoint": -np.sqrt(np.einsum("...k,...k->...", diff, diff)) / cfg.distance_scale_m,
+        "waypoint": -_target_distance(state.nodes, state.targets, p) / cfg.distance_scale_m,
         "service": events.served.astype(np.float64),
         "energy": -np.asarray(power_w, dtype=np.float64) + np.zeros(p.shape[:2]),
         "border": border_penalty(
@@ -548,8 +552,7 @@ def task_features(
     ``[2 · fill(target) − 1, +1 if hovering else −1, 2 · overflows / n_nodes − 1]`` (the demo fed
     its FX flag and N_DO / 60 here).
     """
-    rows = np.arange(state.targets.shape[0])[:, None]
-    fill = state.nodes.buffers[rows, state.targets] / cfg.buffer_capacity
+    fill = _target_fill(cfg, state.nodes, state.targets)
     hover = np.where(state.hovering, 1.0, -1.0)
     over = np.broadcast_to((2.0 * events.overflows / cfg.n_nodes - 1.0)[:, None], fill.shape)
     return np.stack([2.0 * fill - 1.0, hover, over], axis=-1)
@@ -586,9 +589,7 @@ def update_metrics(
     A collision is an AUV within ``crash_distance_m`` of another at any sub-step.
     """
     pos = np.asarray(positions, dtype=np.float64)
-    d = pairwise_distances(np.moveaxis(pos[:, :, 1:], 2, 1))  # (n_envs, K, n, n)
-    d = np.where(np.eye(d.shape[-1], dtype=bool), np.inf, d)
-    collided = (d < cfg.crash_distance_m).any(axis=(1, 3))
+    collided = auv_contact(pos[:, :, 1:], cfg.crash_distance_m)
     dt = cfg.rl_step_s / np.asarray(power_w).shape[-1]
     return DataCollectionMetrics(
         common=update_common(

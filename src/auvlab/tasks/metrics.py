@@ -23,11 +23,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from auvlab.tasks.rewards import pairwise_distances
+
 __all__ = [
     "CommonMetrics",
     "init_common",
     "danger_time",
     "path_length",
+    "auv_contact",
     "update_common",
     "common_summary",
 ]
@@ -83,6 +86,22 @@ def path_length(positions: ArrayLike) -> NDArray[np.float64]:
     """Length of a polyline: (..., K + 1, 3) positions [m] (start point first) -> (...) [m]."""
     p = np.asarray(positions, dtype=np.float64)
     return np.linalg.norm(np.diff(p, axis=-2), axis=-1).sum(axis=-1)
+
+
+def auv_contact(positions: ArrayLike, crash_distance_m: float) -> NDArray[np.bool_]:
+    """Which AUVs came within ``crash_distance_m`` of another AUV at any sub-step.
+
+    Args:
+        positions: (n_envs, n_auvs, K, 3) positions at the step's K sub-steps [m].
+        crash_distance_m: contact distance [m].
+
+    Returns:
+        (n_envs, n_auvs) bool.
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    d = pairwise_distances(np.moveaxis(p, 2, 1))  # (n_envs, K, n, n)
+    d = np.where(np.eye(d.shape[-1], dtype=bool), np.inf, d)
+    return (d < crash_distance_m).any(axis=(1, 3))
 
 
 def update_common(

@@ -31,11 +31,17 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import Field, ValidationInfo, field_validator
 
 from auvlab.config import StrictModel
-from auvlab.errors import SimulationError
 from auvlab.sim.gnc import ssa
 from auvlab.tasks.energy import EnergyParams
-from auvlab.tasks.metrics import CommonMetrics, common_summary, init_common, update_common
+from auvlab.tasks.metrics import (
+    CommonMetrics,
+    auv_contact,
+    common_summary,
+    init_common,
+    update_common,
+)
 from auvlab.tasks.observation import to_body
+from auvlab.tasks.placement import place_separated
 from auvlab.tasks.rewards import (
     algebraic_connectivity,
     depth_band_penalty,
@@ -63,9 +69,6 @@ __all__ = [
     "update_metrics",
     "summary",
 ]
-
-_MAX_START_DRAWS = 10_000
-
 
 class Cylinder(StrictModel):
     """A vertical cylindrical obstacle from the seabed through the surface."""
@@ -276,17 +279,14 @@ def sample_target(cfg: TargetTrackingConfig, rng: np.random.Generator, n_envs: i
     m = cfg.target_border_margin_m
     lo = np.array([m, m])
     hi = np.array([cfg.region_x_m - m, cfg.region_y_m - m])
-    xy = np.zeros((n_envs, 2))
-    todo = np.ones(n_envs, dtype=bool)
-    for _ in range(_MAX_START_DRAWS):
+
+    def draw() -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         cand = lo + (hi - lo) * rng.random((n_envs, 2))
-        take = todo & _clear_of_obstacles(cfg, cand, cfg.target_obstacle_margin_m)
-        xy[take] = cand[take]
-        todo &= ~take
-        if not todo.any():
-            break
-    else:
-        raise SimulationError("no free target start: obstacles cover the inner region")
+        return cand, _clear_of_obstacles(cfg, cand, cfg.target_obstacle_margin_m)
+
+    xy = place_separated(
+        draw, n_envs, 1, 0.0, lambda _: "no free target start: obstacles cover the inner region"
+    )[:, 0]
     heading = np.pi * (2.0 * rng.random(n_envs) - 1.0)
     w, v, z, t = _draw_manoeuvre(cfg, rng, n_envs)
     t = t * rng.random(n_envs)  # start part-way through a manoeuvre
@@ -396,27 +396,24 @@ def sample_start_positions(
     """
     tp = np.asarray(target_pos, dtype=np.float64)
     n_envs = tp.shape[0]
-    xy = np.zeros((n_envs, cfg.n_auvs, 2))
     lo, hi = cfg.start_distance_min_m, cfg.start_distance_max_m
     region = np.array([cfg.region_x_m, cfg.region_y_m])
-    for i in range(cfg.n_auvs):
-        todo = np.ones(n_envs, dtype=bool)
-        for _ in range(_MAX_START_DRAWS):
-            u = rng.random((2, n_envs))
-            r, a = lo + (hi - lo) * u[0], 2.0 * np.pi * u[1]
-            cand = tp[:, :2] + r[:, None] * np.stack([np.cos(a), np.sin(a)], -1)
-            ok = _clear_of_obstacles(cfg, cand, cfg.obstacle_clearance_m)
-            ok &= np.all((cand >= 0.0) & (cand <= region), axis=-1)
-            if i > 0:
-                gap = np.linalg.norm(xy[:, :i] - cand[:, None], axis=-1).min(axis=-1)
-                ok &= gap >= cfg.start_separation_m
-            take = todo & ok
-            xy[take, i] = cand[take]
-            todo &= ~take
-            if not todo.any():
-                break
-        else:
-            raise SimulationError(f"no start for AUV {i}; widen the start ring or lower n_auvs")
+
+    def draw() -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        u = rng.random((2, n_envs))
+        r, a = lo + (hi - lo) * u[0], 2.0 * np.pi * u[1]
+        cand = tp[:, :2] + r[:, None] * np.stack([np.cos(a), np.sin(a)], -1)
+        ok = _clear_of_obstacles(cfg, cand, cfg.obstacle_clearance_m)
+        ok &= np.all((cand >= 0.0) & (cand <= region), axis=-1)
+        return cand, ok
+
+    xy = place_separated(
+        draw,
+        n_envs,
+        cfg.n_auvs,
+        cfg.start_separation_m,
+        lambda i: f"no start for AUV {i}; widen the start ring or lower n_auvs",
+    )
     z = np.broadcast_to(tp[:, None, 2:3], (n_envs, cfg.n_auvs, 1))
     return np.concatenate([xy, z], axis=-1)
 
@@ -565,9 +562,7 @@ def update_metrics(
     pos = np.asarray(positions, dtype=np.float64)
     alt = np.asarray(altitude_m, dtype=np.float64)
     sub = pos[:, :, 1:]
-    d = pairwise_distances(np.moveaxis(sub, 2, 1))  # (n_envs, K, n, n)
-    d = np.where(np.eye(d.shape[-1], dtype=bool), np.inf, d)
-    collided = (d < cfg.crash_distance_m).any(axis=(1, 3))
+    collided = auv_contact(sub, cfg.crash_distance_m)
     if cfg.obstacles:
         collided |= (obstacle_surface_distance(cfg, sub[..., :2]) <= 0.0).any(axis=(-2, -1))
     collided |= (alt < cfg.terrain_contact_m).any(axis=-1)
