@@ -1,0 +1,140 @@
+"""Training benchmarks behind ``auvlab bench train [--json]``.
+
+Records (one dict each, ``case`` first):
+
+* ``td3_updates``: SB3 TD3 gradient updates per second (actor 3 × 128, critics 2 × 128,
+  batch 64, one torch thread) on a filled replay buffer of data-collection-sized rows (D = 32);
+* ``collect``: environment steps per second of acting and storing only (deterministic actor plus
+  noise, no updates) on ``auvlab/DataCollection-v0`` (ES, S-surface, 2 AUVs, independent
+  learners), for 1 and 8 batched environments;
+* ``train``: environment steps and updates per second of a short real training run (``fast``
+  profile, 8 environments);
+* ``time_to_ssn`` (not ``quick``): wall time until the periodic deterministic evaluation on
+  data collection (ES) reaches the target SSN (10 nodes per 1000-s episode, the issue's goal),
+  or the time budget runs out (``reached: false``).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+
+from auvlab.rl.agents import Learners
+from auvlab.rl.batch import make_batch
+from auvlab.rl.config import TD3Hyperparams, TrainConfig
+
+__all__ = ["bench_train", "bench_updates", "bench_collect", "bench_time_to_ssn"]
+
+
+def bench_updates(seconds: float = 3.0, n_agents: int = 1) -> dict[str, Any]:
+    """SB3 TD3 updates per second per learner (paper networks, batch 64, one thread)."""
+    th.set_num_threads(1)
+    hp = TD3Hyperparams()
+    obs_space = spaces.Box(-1.0, 1.0, (32,), np.float32)
+    act_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
+    L = Learners.build(obs_space, act_space, n_agents, "independent", hp, seed=0)
+    rng = np.random.default_rng(0)
+    k = 4096
+    for _ in range(n_agents):
+        o = rng.uniform(-1, 1, (k, n_agents, 32)).astype(np.float32)
+        L.add(o, o, rng.uniform(-1, 1, (k, n_agents, 3)).astype(np.float32),
+              rng.normal(size=(k, n_agents)), np.zeros(k, bool), np.ones(k, bool))
+    L.train(20, hp.batch_size)  # warm-up
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        L.train(50, hp.batch_size)
+        n += 50
+    dt = time.perf_counter() - t0
+    return {"case": "td3_updates", "learners": n_agents, "batch_size": hp.batch_size,
+            "net_arch": "3x128", "threads": th.get_num_threads(),
+            "updates_per_s": n / dt, "updates_per_s_total": n * n_agents / dt}
+
+
+def bench_collect(n_envs: int, seconds: float = 2.0) -> dict[str, Any]:
+    """Environment steps per second of acting and storing (no updates)."""
+    th.set_num_threads(1)
+    batch = make_batch("auvlab/DataCollection-v0", n_envs, 2, sea="es", controller="s-surface",
+                       n_auvs=2)
+    L = Learners.build(batch.observation_space, batch.action_space, 2, "independent",
+                       TD3Hyperparams(), seed=0)
+    rng = np.random.default_rng(0)
+    obs = batch.reset(seed=0)
+    batch.step(np.zeros((n_envs, 2, 3), np.float32))  # compile / warm caches
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        a = np.clip(L.act(obs) + rng.normal(0, 0.1, (n_envs, 2, 3)), -1, 1).astype(np.float32)
+        s = batch.step(a)
+        L.add(obs, s.obs, a, s.reward, s.terminated, s.valid)
+        obs = s.obs
+        n += int(s.valid.sum())
+    dt = time.perf_counter() - t0
+    batch.close()
+    return {"case": "collect", "n_envs": n_envs, "n_auvs": 2, "sea": "es",
+            "samples_per_s": n / dt, "auv_samples_per_s": 2 * n / dt}
+
+
+def bench_train_run(steps: int = 4000) -> dict[str, Any]:
+    """A short real training run (fast profile, 8 envs, 2 AUVs, ES): its measured rates."""
+    from auvlab.rl.train import train
+
+    cfg = TrainConfig(task="data-collection", controller="s-surface", sea="es", n_auvs=2,
+                      steps=steps, seed=0, profile="fast", n_envs=8,
+                      hyperparams={"learning_starts": min(1000, steps // 4)})
+    with tempfile.TemporaryDirectory() as tmp:
+        r = train(cfg, Path(tmp) / "run")
+    s = r.summary
+    return {"case": "train", "n_envs": 8, "n_auvs": 2, "steps": r.steps,
+            "updates_per_step": 0.5, "samples_per_s": s["samples_per_s"],
+            "updates_per_s": s["updates_per_s"], "wall_s": r.wall_s}
+
+
+def bench_time_to_ssn(target_ssn: float = 10.0, budget_s: float = 1800.0,
+                      max_steps: int = 1_000_000) -> dict[str, Any]:
+    """Wall time until the periodic evaluation (4 episodes, ES) reaches ``target_ssn``."""
+    from auvlab.rl.train import Progress, train
+
+    class _Reached(Exception):
+        pass
+
+    t0 = time.perf_counter()
+    seen: dict[str, Any] = {"best": 0.0, "at_step": None}
+
+    def hook(p: Progress) -> None:
+        ssn = (p.eval_mean or {}).get("ssn")
+        if ssn is not None and ssn > seen["best"]:
+            seen["best"], seen["at_step"] = ssn, p.step
+        if ssn is not None and ssn >= target_ssn:
+            raise _Reached
+        if time.perf_counter() - t0 > budget_s:
+            raise TimeoutError
+
+    cfg = TrainConfig(task="data-collection", controller="s-surface", sea="es", n_auvs=2,
+                      steps=max_steps, seed=0, profile="fast", n_envs=8, eval_every=20_000,
+                      eval_episodes=4)
+    reached = False
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            train(cfg, Path(tmp) / "run", on_progress=hook)
+        except _Reached:
+            reached = True
+        except TimeoutError:
+            pass
+    return {"case": "time_to_ssn", "target_ssn": target_ssn, "reached": reached,
+            "wall_s": time.perf_counter() - t0, "best_eval_ssn": seen["best"],
+            "at_step": seen["at_step"], "budget_s": budget_s}
+
+
+def bench_train(quick: bool = False) -> list[dict[str, Any]]:
+    """Every training benchmark (``quick``: short windows, no time-to-SSN run)."""
+    sec = 1.5 if quick else 5.0
+    records = [bench_updates(sec, 1), bench_updates(sec, 2), bench_collect(1, sec),
+               bench_collect(8, sec), bench_train_run(2000 if quick else 20_000)]
+    if not quick:
+        records.append(bench_time_to_ssn())
+    return records

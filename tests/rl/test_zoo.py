@@ -1,0 +1,79 @@
+"""Shipped-policy registry: a manifest entry loads by name and evaluates within its range."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from auvlab.errors import ConfigError
+from auvlab.rl.config import TrainConfig
+from auvlab.rl.evaluate import evaluate
+from auvlab.rl.train import train
+from auvlab.rl.zoo import (
+    MANIFEST_FORMAT,
+    SHIPPED,
+    PolicyEntry,
+    load_policy,
+    read_manifest,
+    shipped_config,
+)
+
+
+def _fake_manifest(tmp_path: Path) -> Path:
+    cfg = TrainConfig(task="data-collection", controller="ideal", sea="calm", n_auvs=1,
+                      steps=100, seed=0, n_envs=2, episode_s=20.0, profile="fast",
+                      hyperparams={"learning_starts": 50})
+    r = train(cfg, tmp_path / "run")
+    pol = tmp_path / "policies"
+    pol.mkdir()
+    shutil.copyfile(r.final_model, pol / "data-collection-ideal-calm.zip")
+    ev = evaluate(tmp_path / "run", episodes=2, seed=5)
+    rng = {k: (min(e[k] for e in ev["episodes"]), max(e[k] for e in ev["episodes"]))
+           for k in ev["mean"]}
+    entry = PolicyEntry(
+        name="data-collection-ideal-calm", file="data-collection-ideal-calm.zip",
+        task="data-collection", controller="ideal", sea="calm", n_auvs=1, seed=0, steps=100,
+        config=_cfg_dict(tmp_path / "run"),
+        command="test", eval_seed=5, eval_episodes=2, mean=ev["mean"], std=ev["std"],
+        score_range=rng,
+    )
+    m = pol / "manifest.json"
+    m.write_text(json.dumps({"format": MANIFEST_FORMAT, "policies": [entry.model_dump(
+        mode="json")]}))
+    return m
+
+
+def _cfg_dict(run: Path) -> dict[str, object]:
+    from auvlab.config import load_toml
+
+    return load_toml(TrainConfig, run / "config.toml").model_dump(mode="json")
+
+
+def test_fake_entry_loads_by_name_and_scores_in_range(tmp_path: Path) -> None:
+    m = _fake_manifest(tmp_path)
+    learners, cfg = load_policy("data-collection-ideal-calm", manifest=m)
+    assert cfg.controller == "ideal" and len(learners.models) == 1
+    entry = read_manifest(m).policies[0]
+    doc = evaluate("data-collection-ideal-calm", episodes=entry.eval_episodes,
+                   seed=entry.eval_seed, manifest=m)
+    for k, (lo, hi) in entry.score_range.items():
+        for e in doc["episodes"]:
+            assert lo <= e[k] <= hi, k
+
+
+def test_unknown_name_lists_known(tmp_path: Path) -> None:
+    m = _fake_manifest(tmp_path)
+    with pytest.raises(ConfigError) as exc:
+        load_policy("data-collection-pid-es", manifest=m)
+    assert exc.value.field == "policy" and "data-collection-ideal-calm" in str(exc.value)
+
+
+def test_shipped_names_parse() -> None:
+    for name in SHIPPED:
+        cfg = shipped_config(name)
+        assert f"{cfg.task}-{cfg.controller}-{cfg.sea}" == name
+    with pytest.raises(ConfigError):
+        shipped_config("swimming-fast")
