@@ -21,3 +21,31 @@ def test_help_lists_commands() -> None:
 def test_unknown_option_exits_2() -> None:
     res = run("bench", "sim", "--no-such-option")
     assert res.returncode == 2
+
+
+def test_train_bad_steps_exits_2_naming_field(tmp_path) -> None:
+    out = tmp_path / "run"
+    res = run("train", "--steps", "-3", "--out", str(out))
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines()[-1].startswith("auvlab: error: steps:")
+    assert not out.exists(), "a rejected config must write nothing"
+
+
+def test_train_config_unknown_key_exits_2(tmp_path) -> None:
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text('task = "data-collection"\nstepz = 10\n')
+    res = run("train", "--config", str(cfg), "--out", str(tmp_path / "run"))
+    assert res.returncode == 2
+    assert "stepz" in res.stderr and "unknown key" in res.stderr
+
+
+def test_track_unknown_sea_exits_2(tmp_path) -> None:
+    res = run("track", "--sea", "stormy", "--duration", "5", "--out", str(tmp_path / "t"))
+    assert res.returncode == 2
+    assert "stormy" in res.stderr
+
+
+def test_render_missing_record_exits_2(tmp_path) -> None:
+    res = run("render", str(tmp_path / "nothing.npz"))
+    assert res.returncode == 2
+    assert "nothing.npz" in res.stderr

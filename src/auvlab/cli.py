@@ -124,6 +124,108 @@ def track(
 
 
 # --------------------------------------------------------------------------------------------
+# auvlab train / evaluate / train-shipped / bench train
+# --------------------------------------------------------------------------------------------
+@app.command("train")
+@cli_errors
+def train_cmd(
+    out: Annotated[Path, typer.Option("--out", help="Run folder")] = Path("runs/train"),
+    task: Annotated[str | None, typer.Option(help="data-collection | target-tracking")] = None,
+    controller: Annotated[str | None, typer.Option(help="s-surface | pid | pvs | ideal")] = None,
+    sea: Annotated[str | None, typer.Option(help="calm | es | ves")] = None,
+    n_auvs: Annotated[int | None, typer.Option("--n-auvs", help="Number of AUVs")] = None,
+    steps: Annotated[int | None, typer.Option(help="Environment steps (summed over envs)")] = None,
+    seed: Annotated[int | None, typer.Option(help="Run seed")] = None,
+    learner: Annotated[str | None, typer.Option(help="independent | shared")] = None,
+    n_envs: Annotated[int | None, typer.Option("--n-envs", help="Batched environments")] = None,
+    profile: Annotated[str | None, typer.Option(help="hyperparams/td3.yml profile")] = None,
+    config: Annotated[Path | None, typer.Option("--config", help="Run config TOML")] = None,
+    resume: Annotated[
+        Path | None, typer.Option("--resume", help="Continue this run folder")
+    ] = None,
+) -> None:
+    """Train TD3 (one per AUV by default): CSV + TensorBoard logs, checkpoints, final policy."""
+    from tqdm import tqdm
+
+    from auvlab.rl.config import TrainConfig, load_train_config, with_overrides
+    from auvlab.rl.train import Progress, train
+    from auvlab.rl.train import resume as resume_run
+
+    def hook(p: Progress) -> None:
+        bar.total = p.total
+        bar.update(p.step - bar.n)
+        post = {"upd/s": f"{p.updates_per_s:.0f}"}
+        if p.last_return is not None:
+            post["R"] = f"{p.last_return:.1f}"
+        if p.last_ssn is not None:
+            post["SSN"] = f"{p.last_ssn:.0f}"
+        if p.eval_mean and "ssn" in p.eval_mean:
+            post["eval SSN"] = f"{p.eval_mean['ssn']:.1f}"
+        bar.set_postfix(post, refresh=False)
+
+    cfg = None
+    if resume is None:  # validate before anything is drawn or written
+        over = {"task": task, "controller": controller, "sea": sea, "n_auvs": n_auvs,
+                "steps": steps, "seed": seed, "learner": learner, "n_envs": n_envs,
+                "profile": profile}
+        cfg = (load_train_config(config, **over) if config is not None
+               else with_overrides(TrainConfig(), **over))
+    bar = tqdm(total=0, unit="step", dynamic_ncols=True)
+    try:
+        r = (resume_run(resume, steps=steps, on_progress=hook) if cfg is None
+             else train(cfg, out, on_progress=hook))
+    finally:
+        bar.close()
+    typer.echo(json.dumps({"run": str(r.run_dir), "final_model": str(r.final_model),
+                           **r.summary}, indent=2))
+
+
+@app.command("evaluate")
+@cli_errors
+def evaluate_cmd(
+    policy: Annotated[str, typer.Option("--policy", help="Run folder or shipped name")],
+    out: Annotated[Path, typer.Option("--out", help="Output folder")] = Path("runs/eval"),
+    controller: Annotated[str | None, typer.Option(help="Override the controller")] = None,
+    sea: Annotated[str | None, typer.Option(help="Override the sea preset")] = None,
+    episodes: Annotated[int, typer.Option(help="Episodes")] = 10,
+    seed: Annotated[int, typer.Option(help="Evaluation seed")] = 0,
+) -> None:
+    """Deterministic evaluation: OUT/metrics.json, OUT/metrics.md (mean ± std), episode.npz."""
+    from auvlab.rl.evaluate import evaluate
+
+    doc = evaluate(policy, controller, sea, episodes, seed, out)
+    typer.echo((out / "metrics.md").read_text())
+    typer.echo(json.dumps({"mean": doc["mean"], "std": doc["std"]}, indent=2))
+
+
+@app.command("train-shipped")
+@cli_errors
+def train_shipped_cmd(
+    names: Annotated[list[str] | None, typer.Argument(help="Policy names (default: all)")] = None,
+    out: Annotated[Path, typer.Option(help="Manifest folder")] = Path("src/auvlab/data/policies"),
+    steps: Annotated[int | None, typer.Option(help="Override each budget")] = None,
+    seed: Annotated[int, typer.Option(help="Training seed")] = 0,
+) -> None:
+    """Retrain the shipped policies and rewrite their manifest with the measured scores."""
+    from auvlab.rl.zoo import SHIPPED, train_shipped
+
+    m = train_shipped(names or list(SHIPPED), out, steps=steps, seed=seed)
+    typer.echo(json.dumps([{"name": e.name, **e.mean} for e in m.policies], indent=2))
+
+
+@bench_app.command("train")
+@cli_errors
+def bench_train_cmd(
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list of records.")] = False,
+    quick: Annotated[bool, typer.Option(help="Short windows, no time-to-SSN run.")] = False,
+) -> None:
+    """TD3 updates/s and samples/s (one thread), and wall time to reach SSN 10 (ES)."""
+    from auvlab.rl.bench import bench_train
+
+    _emit(bench_train(quick=quick), as_json, "auvlab bench train")
+
+
+# --------------------------------------------------------------------------------------------
 # auvlab render
 # --------------------------------------------------------------------------------------------
 @app.command("render")
