@@ -180,3 +180,36 @@ def test_render_and_record() -> None:
     tt.step(tt.action_space.sample())
     assert tt.render().shape[2] == 3
     assert tt.unwrapped.record().target is not None
+
+
+def test_terminal_step_carries_the_crash_term() -> None:
+    """AUV 0 dives into the seabed, AUV 1 idles: only the terminal step has crash = −1, and only
+    for AUV 0; the weighted term is −100 (λ_crash 10000 × scale 0.01)."""
+    env = gym.make(IDS[0], sea="calm", n_auvs=2, noise=False, episode_s=200.0).unwrapped
+    env.reset(seed=0)
+    act = np.array([-1.0, 0.0, 1.0, 0.0, 0.0, -1.0])  # AUV 0 nose down at full rpm
+    for _ in range(200):
+        _, r, term, trunc, info = env.step(act)
+        crash = info["reward_terms"]["crash"]
+        if term:
+            break
+        np.testing.assert_array_equal(crash, [0.0, 0.0])  # per AUV
+        assert not trunc
+    assert term and info["terminated_by"]["seabed"]
+    np.testing.assert_array_equal(crash, [-1.0, 0.0])
+    np.testing.assert_allclose(info["reward_weighted"]["crash"], [-100.0, 0.0])
+    assert r == pytest.approx(float(info["reward_per_auv"].sum()))
+
+
+def test_collision_culprits_are_both_auvs_of_the_pair() -> None:
+    core = DataCollectionEnv(n_auvs=3, sea="calm").core
+    k = core.n_sub
+    pos = np.zeros((1, 3, k, 3))
+    pos[0, :, :, :] = [[50.0, 50.0, 30.0]]
+    pos[0, 1, :, 0] += 20.0  # 20 m away ...
+    pos[0, 1, -1, 0] = 53.0  # ... except at the last sub-step: 3 m from AUV 0
+    pos[0, 2, :, 1] += 60.0
+    alt = np.full((1, 3, k), 15.0)
+    term, reasons, culprits = core._limits(pos, alt, np.zeros((1, 3), dtype=bool))
+    assert term[0] and reasons["collision"][0] and not reasons["seabed"][0]
+    np.testing.assert_array_equal(culprits, [[True, True, False]])

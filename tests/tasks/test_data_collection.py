@@ -145,7 +145,7 @@ def test_collision_term_only_inside_safe_distance() -> None:
     power = np.full((1, 2), 100.0)
     for gap, want in [(12.0, 0.0), (10.0, 0.0), (7.0, -3.0)]:
         p = np.array([[[100.0, 100.0, 25.0], [100.0 + gap, 100.0, 25.0]]])
-        terms = dc.reward_terms(CFG, state, ev, p, seabed, power)
+        terms = dc.reward_terms(CFG, state, ev, p, seabed, power, p)
         np.testing.assert_allclose(terms["collision"], [[want, want]])  # both AUVs charged
 
 
@@ -155,19 +155,26 @@ def test_reward_terms_and_weighted_sum() -> None:
     # AUV 0 serves node 0 from 5 m above; AUV 1 at x = 5 (10 m inside the 15 m margin),
     # 3 m above the seabed (7 m inside the 10 m seabed band), 30 m from AUV 0 (no collision)
     p = np.array([[node0 - [0, 0, 5.0], [5.0, 130.0, SEABED - 3.0]]])
+    # during the step AUV 0 came 12 m closer to node 0, AUV 1 drifted 2 m away from node 3
+    p0 = p.copy()
+    p0[0, 0, 0] -= 12.0
+    away = (p[0, 1] - node3) / np.linalg.norm(p[0, 1] - node3)
+    p0[0, 1] -= 2.0 * away
     new, ev = dc.step(CFG, state, np.random.default_rng(0), p)
-    terms = dc.reward_terms(CFG, new, ev, p, np.full((1, 2), SEABED), np.array([[105.0, 111.0]]))
-    d1 = np.linalg.norm(p[0, 1] - node3)
-    np.testing.assert_allclose(terms["waypoint"], [[-5.0 / 285.6, -d1 / 285.6]])
+    terms = dc.reward_terms(CFG, new, ev, p, np.full((1, 2), SEABED), np.array([[105.0, 111.0]]),
+                            p0)
+    d0_prev = np.hypot(12.0, 5.0)
+    np.testing.assert_allclose(terms["waypoint"], [[(d0_prev - 5.0) / 285.6, -2.0 / 285.6]])
     np.testing.assert_array_equal(terms["service"], [[1.0, 0.0]])
     np.testing.assert_array_equal(terms["energy"], [[-105.0, -111.0]])
     np.testing.assert_allclose(terms["border"], [[-5.0, -10.0]])  # node 0 is at x = 10
     np.testing.assert_allclose(terms["depth_band"], [[-5.0, -7.0]])
     np.testing.assert_array_equal(terms["collision"], [[0.0, 0.0]])
+    np.testing.assert_array_equal(terms["crash"], [[0.0, 0.0]])  # no termination
     r = dc.reward(CFG, terms)
     w = CFG.weights
-    hand0 = (-4000 * 5 / 285.6 + 4000 - 0.1 * 105 - 6 * 5 - 12 * 5) / 100
-    hand1 = (-4000 * d1 / 285.6 - 0.1 * 111 - 6 * 10 - 12 * 7) / 100
+    hand0 = (4000 * (d0_prev - 5.0) / 285.6 + 4000 - 0.1 * 105 - 6 * 5 - 12 * 5) / 100
+    hand1 = (-4000 * 2.0 / 285.6 - 0.1 * 111 - 6 * 10 - 12 * 7) / 100
     np.testing.assert_allclose(r, [[hand0, hand1]])
     assert w.scale == 0.01
 
@@ -227,6 +234,51 @@ def test_defaults_match_facts() -> None:
     assert (w.waypoint, w.service, w.energy, w.border, w.depth_band, w.collision) == (
         4000.0, 4000.0, 0.1, 6.0, 12.0, 500.0,
     )
+    assert w.crash == 10000.0 and w.scale == 0.01  # −100 per termination caused
+
+
+def test_waypoint_is_the_potential_difference_to_the_held_target() -> None:
+    """R_waypoint = (d_prev − d_now) / 285.6 to the target held during the step: over an
+    approach the terms sum to the distance closed, and the retarget after a service makes no
+    jump (the demo's −d would jump to the new target's distance)."""
+    state = hand_state(CFG, buffers=0.0)  # near-empty buffers: a 1 s hover
+    node0 = state.nodes.positions[0, 0]
+    far = np.array([100.0, 190.0, 20.0])
+    stop = node0 + [-10.0, 0.0, -8.0]
+    path = [node0 + [-60.0, 0.0, -8.0], node0 + [-35.0, 0.0, -8.0], stop, stop, stop]
+    seabed = np.full((1, 2), SEABED)
+    total, log = 0.0, []
+    rng = np.random.default_rng(0)
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        p0, p1 = np.array([[a, far]]), np.array([[b, far]])
+        held = state.targets.copy()
+        new, ev = dc.step(CFG, state, rng, p1)
+        np.testing.assert_array_equal(ev.held_targets, held)
+        terms = dc.reward_terms(CFG, new, ev, p1, seabed, np.zeros((1, 2)), p0)
+        g = state.nodes.positions[0, held[0]]
+        want = (np.linalg.norm(p0[0] - g, axis=-1) - np.linalg.norm(p1[0] - g, axis=-1)) / 285.6
+        np.testing.assert_allclose(terms["waypoint"][0], want)
+        assert terms["waypoint"][0, 1] == 0.0  # AUV 1 did not move
+        total += float(terms["waypoint"][0, 0])
+        log.append((bool(ev.served[0, 0]), bool(ev.retargeted[0, 0]),
+                    float(terms["waypoint"][0, 0])))
+        state = new
+    # served on arrival (step 2), hovered 1 s, retargeted at the end of step 3: no jump there
+    assert [x[:2] for x in log] == [(False, False), (True, False), (False, True), (False, False)]
+    assert log[2][2] == 0.0 and log[3][2] == 0.0 and state.targets[0, 0] != 0
+    assert total == pytest.approx((np.linalg.norm(path[0] - node0) - np.hypot(10, 8)) / 285.6)
+
+
+def test_crash_term_marks_the_culprits() -> None:
+    state = hand_state(CFG)
+    p = np.array([[[100.0, 100.0, 25.0], [150.0, 100.0, 25.0]]])
+    new, ev = dc.step(CFG, state, np.random.default_rng(0), p)
+    args = (CFG, new, ev, p, np.full((1, 2), SEABED), np.zeros((1, 2)), p)
+    np.testing.assert_array_equal(dc.reward_terms(*args)["crash"], [[0.0, 0.0]])
+    terms = dc.reward_terms(*args, crashed=np.array([[False, True]]))
+    np.testing.assert_array_equal(terms["crash"], [[0.0, -1.0]])
+    r = dc.reward(CFG, terms) - dc.reward(CFG, dc.reward_terms(*args))
+    np.testing.assert_allclose(r, [[0.0, -100.0]])
 
 
 def test_task_features() -> None:

@@ -419,7 +419,7 @@ class BatchedCore:
         ref = self.references(np.asarray(action).reshape(E, N, 3), hovering)
         noise = self._simulate(ref, active)
         self.vw_obs = self.log_vw[:, -1] + noise[:, -1]
-        diverged = ~np.isfinite(self.eta).all(axis=1).reshape(E, N).all(axis=1)
+        diverged = ~np.isfinite(self.eta).all(axis=1).reshape(E, N)  # (E, N) per AUV
         if diverged.any():
             self._sanitize()
         pos_sub = self.log_eta[..., :3].reshape(E, N, K, 3)
@@ -428,12 +428,14 @@ class BatchedCore:
         power = self._power(hovering)
         end = pos_sub[:, :, -1]
         seabed_end = altitude[..., -1] + end[..., 2]
+        # limits first: the task's reward charges the AUVs that end the episode (crash term)
+        terminated, reasons, culprits = self._limits(pos_sub, altitude, diverged)
         rng = _RowGenerators(self.rngs, active)
-        terms, reward, info = self._task_step(rng, end, seabed_end, power, altitude, positions)
+        terms, reward, info = self._task_step(rng, start, end, seabed_end, power, altitude,
+                                              positions, culprits)
         self.time_s += self.rl_dt
         self.steps += 1
         self.usv_xy = usv_step(self.usv_xy, end, self.rl_dt, self.sensors.usv.max_speed)
-        terminated, reasons = self._limits(pos_sub, altitude, diverged)
         truncated = (self.steps >= self.n_steps) & ~terminated
         obs = np.zeros((E, N, self.obs_dim), dtype=np.float32)
         rows = np.flatnonzero(active)
@@ -464,35 +466,47 @@ class BatchedCore:
         self.log_alt[bad] = (self.seabed(self.eta[bad, :2]) - self.eta[bad, 2])[:, None]
 
     def _limits(self, pos_sub: F64, altitude: F64, diverged: NDArray[np.bool_]
-                ) -> tuple[NDArray[np.bool_], dict[str, NDArray[np.bool_]]]:
+                ) -> tuple[NDArray[np.bool_], dict[str, NDArray[np.bool_]], NDArray[np.bool_]]:
+        """Termination per environment, its reasons, and the AUVs that caused it.
+
+        Args:
+            pos_sub: (n_envs, n_auvs, K, 3) sub-step positions [m].
+            altitude: (n_envs, n_auvs, K) sub-step altitudes [m].
+            diverged: (n_envs, n_auvs) AUVs whose state became non-finite.
+
+        Returns:
+            ``terminated`` (n_envs,); ``reasons``: name -> (n_envs,) bool; ``culprits``
+            (n_envs, n_auvs): the AUVs that met a limit this step (both AUVs of a colliding
+            pair), the ones a task's crash term charges.
+        """
         lim = self.opts.limits
-        E = self.n_envs
-        reasons: dict[str, NDArray[np.bool_]] = {"diverged": diverged}
+        per_auv: dict[str, NDArray[np.bool_]] = {"diverged": np.asarray(diverged, dtype=bool)}
         if lim.seabed:
-            reasons["seabed"] = (altitude < lim.seabed_contact_m).any(axis=(1, 2))
+            per_auv["seabed"] = (altitude < lim.seabed_contact_m).any(axis=2)
         if lim.collision:
-            reasons["collision"] = self._collided(pos_sub)
+            per_auv["collision"] = self._collided(pos_sub)
         if lim.outside_m is not None:
             ax, ay = self._area()
             xy = pos_sub[..., :2]
             m = lim.outside_m
             out = (xy[..., 0] < -m) | (xy[..., 0] > ax + m) | (xy[..., 1] < -m) | (
                 xy[..., 1] > ay + m)
-            reasons["outside"] = out.any(axis=(1, 2))
+            per_auv["outside"] = out.any(axis=2)
         if lim.surface:
-            reasons["surface"] = (pos_sub[..., 2] < 0.0).any(axis=(1, 2))
-        term = np.zeros(E, dtype=bool)
-        for v in reasons.values():
-            term |= v
-        return term, reasons
+            per_auv["surface"] = (pos_sub[..., 2] < 0.0).any(axis=2)
+        culprits = np.zeros((self.n_envs, self.n_auvs), dtype=bool)
+        for v in per_auv.values():
+            culprits |= v
+        reasons = {k: v.any(axis=1) for k, v in per_auv.items()}
+        return culprits.any(axis=1), reasons, culprits
 
     def _collided(self, pos_sub: F64) -> NDArray[np.bool_]:
-        """(n_envs,) any AUV pair closer than the crash distance at any sub-step."""
+        """(n_envs, n_auvs) AUVs closer than the crash distance to another at any sub-step."""
         if self.n_auvs < 2:
-            return np.zeros(self.n_envs, dtype=bool)
+            return np.zeros((self.n_envs, self.n_auvs), dtype=bool)
         d = pairwise_distances(np.moveaxis(pos_sub, 2, 1))  # (E, K, N, N)
         d = d + np.eye(self.n_auvs) * 1e9
-        return (d < self.cfg.crash_distance_m).any(axis=(1, 2, 3))
+        return (d < self.cfg.crash_distance_m).any(axis=(1, 3))
 
     # ------------------------------------------------------------------ observation
     def _observe(self, rows: NDArray[np.int64], events: Any) -> NDArray[np.float32]:
@@ -595,9 +609,11 @@ class BatchedCore:
     def _task_set_rows(self, rows: NDArray[np.int64], parts: list[Any]) -> None:  # pragma: no cover
         raise NotImplementedError
 
-    def _task_step(self, rng: Any, end: F64, seabed_end: F64, power: F64, altitude: F64,
-                   positions: F64
+    def _task_step(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
+                   altitude: F64, positions: F64, culprits: NDArray[np.bool_]
                    ) -> tuple[dict[str, F64], F64, dict[str, Any]]:  # pragma: no cover
+        """Task step, reward terms and metrics; ``start``/``end`` (E, N, 3) positions at the
+        step's start and end, ``culprits`` (E, N) the AUVs that ended the episode."""
         raise NotImplementedError
 
     def _task_obs(self, rows: NDArray[np.int64], eta: F64, events: Any) -> F64:  # pragma: no cover
@@ -747,6 +763,7 @@ class DataCollectionCore(BatchedCore):
             hover_assigned_s=np.zeros((n, N)),
             retargeted=np.zeros((n, N), dtype=bool),
             overflows=np.zeros(n, dtype=np.int64),
+            held_targets=np.zeros((n, N), dtype=np.int64),
         )
 
     def _task_reset(self, rng: np.random.Generator) -> tuple[Any, F64]:
@@ -765,12 +782,14 @@ class DataCollectionCore(BatchedCore):
         nodes = self.state.nodes.positions[rows]
         return nodes[np.arange(rows.size)[:, None], self.state.targets[rows]]
 
-    def _task_step(self, rng: Any, end: F64, seabed_end: F64, power: F64, altitude: F64,
-                   positions: F64) -> tuple[dict[str, F64], F64, dict[str, Any]]:
+    def _task_step(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
+                   altitude: F64, positions: F64, culprits: NDArray[np.bool_]
+                   ) -> tuple[dict[str, F64], F64, dict[str, Any]]:
         cfg = self.cfg
         hovering_before = self.state.hovering
         state, events = dc.step(cfg, self.state, rng, end)
-        terms = dc.reward_terms(cfg, state, events, end, seabed_end, power.mean(axis=-1))
+        terms = dc.reward_terms(cfg, state, events, end, seabed_end, power.mean(axis=-1),
+                                start, culprits)
         reward = dc.reward(cfg, terms)
         self.metrics = dc.update_metrics(cfg, self.metrics, events, power_w=power,
                                          altitude_m=altitude, positions=positions)
@@ -841,12 +860,13 @@ class TargetTrackingCore(BatchedCore):
     def _collided(self, pos_sub: F64) -> NDArray[np.bool_]:
         hit = super()._collided(pos_sub)
         if self.obstacles.count:
-            s = tt.obstacle_surface_distance(self.cfg, pos_sub[..., :2])
-            hit |= (s <= 0.0).any(axis=(1, 2, 3))
+            s = tt.obstacle_surface_distance(self.cfg, pos_sub[..., :2])  # (E, N, K, M)
+            hit |= (s <= 0.0).any(axis=(2, 3))
         return hit
 
-    def _task_step(self, rng: Any, end: F64, seabed_end: F64, power: F64, altitude: F64,
-                   positions: F64) -> tuple[dict[str, F64], F64, dict[str, Any]]:
+    def _task_step(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
+                   altitude: F64, positions: F64, culprits: NDArray[np.bool_]
+                   ) -> tuple[dict[str, F64], F64, dict[str, Any]]:
         cfg = self.cfg
         self.target = tt.step_target(cfg, self.target, rng, self.rl_dt)
         terms = tt.reward_terms(cfg, self.target.position, end, seabed_end, power.mean(axis=-1))

@@ -51,10 +51,11 @@ class DataCollectionEnv(AuvlabEnv):
     with ``noise=False`` every sensor is exact.
 
     ## Rewards
-    Per AUV, paper Eq. (7): ``r = scale · Σ λ_i R_i`` over the terms ``waypoint`` (−distance to
-    the target / 285.6 m), ``service`` (1 per node served), ``energy`` (−P [W]), ``border``,
-    ``depth_band``, ``collision`` (:func:`auvlab.tasks.data_collection.reward_terms`); defaults
-    λ = (4000, 4000, 0.1, 6, 12, 500), scale 0.01. The returned reward is the sum over AUVs;
+    Per AUV, paper Eq. (7): ``r = scale · Σ λ_i R_i`` over the terms ``waypoint`` (progress
+    toward the target, (d_prev − d_now) / 285.6 m), ``service`` (1 per node served), ``energy``
+    (−P [W]), ``border``, ``depth_band``, ``collision`` and ``crash`` (−1 for the AUVs that end
+    the episode) (:func:`auvlab.tasks.data_collection.reward_terms`); defaults
+    λ = (4000, 4000, 0.1, 6, 12, 500, 10000), scale 0.01. The returned reward is the sum over AUVs;
     ``info["reward_terms"]`` (unweighted R_i per AUV), ``info["reward_weighted"]`` and
     ``info["reward_per_auv"]`` give the parts.
 

@@ -18,7 +18,11 @@ Task rules (FACTS.md, from the authors' demo with its bugs fixed):
   ``⌈Q · fill / R(d)⌉`` s, Q = 2 Mbit for a full buffer, R the acoustic link rate
   (:mod:`auvlab.tasks.acoustics`). When the hover ends it picks its next target.
 * Reward (paper Eq. (7)): ``R = scale · Σ λ_i R_i`` over the terms of :func:`reward_terms`, with
-  λ in :class:`RewardWeights` (the demo's (4000, 4000, 0.1, 6, 12, 500) / 100).
+  λ in :class:`RewardWeights` (the demo's (4000, 4000, 0.1, 6, 12, 500) / 100, plus a crash
+  term of 10000 / 100). The waypoint term rewards progress toward the target rather than
+  charging the distance, and a termination costs a crash penalty: with the demo's dense
+  negative distance every step alive cost reward, so a trained policy learned to stop and to
+  end episodes on the seabed (the demo never terminated, so it never met this).
 """
 
 from __future__ import annotations
@@ -82,15 +86,50 @@ class RewardWeights(StrictModel):
     """λ of paper Eq. (7) for data collection; field names equal the reward-term names.
 
     Each term has a fixed sign (see :func:`reward_terms`), so every weight is ≥ 0. Defaults: the
-    demo code, where one weight (4000) served both the distance and the service bonus.
+    demo code, where one weight (4000) served both the waypoint term and the service bonus,
+    plus ``crash`` (not in the demo, which never terminated an episode).
+
+    Per-step magnitude of each weighted term ``scale · λ_i · R_i`` with the defaults (1 s step):
+
+    ==========  ===============================================  =============================
+    term        per step                                          typical range
+    ==========  ===============================================  =============================
+    waypoint    +0.140 per metre closed on the target            +0.21 at 1.5 m/s, +0.32 at
+                                                                  2.3 m/s (−0.14/m moving away)
+    service     +40 per node served                              ≈ 1 per 40–80 s per AUV
+    energy      −0.001 per W                                     −0.015 stopped, −0.105
+                                                                  hovering, −0.11 at 1.5 m/s,
+                                                                  −0.24 at 2 m/s, −0.40 at 2.3
+    border      −0.06 per m inside the 15 m margin               0 … −0.9 at the border
+    depth_band  −0.12 per m inside the seabed (10 m) / surface   0 … −1.2 at the seabed,
+                (20 m) band                                      −2.4 at the surface
+    collision   −5 per m closer than 10 m to another AUV         0 … −25 at 5 m (crash)
+    crash       −100 on the terminal step                        once per episode at most
+    ==========  ===============================================  =============================
+
+    So cruising toward the target pays about +0.1 per step net of energy (best near
+    1.2–1.5 m/s; faster pays through the earlier service bonus), a service is worth ~400 such
+    steps, and the safety terms only act near a limit, where they dominate on purpose.
+
+    ``crash`` = 10000 (−100 after ``scale``): a termination must cost more than any way of
+    staying alive. The worst sustained living penalty (at the seabed: depth band −1.2 plus
+    full-speed energy −0.4 per step) summed over the discounted horizon 1/(1 − γ) = 33 steps of
+    the paper's γ = 0.97 is −53, and escaping a seabed or collision approach takes a few steps
+    (≤ −25 each in the collision band): −100 is worse than both, and worth 2.5 services, so
+    dying is never a way to end an episode early.
     """
 
-    waypoint: float = Field(4000.0, ge=0.0, description="distance to target / distance scale")
+    waypoint: float = Field(
+        4000.0, ge=0.0, description="progress toward the target / distance scale"
+    )
     service: float = Field(4000.0, ge=0.0, description="bonus per node served [-]")
     energy: float = Field(0.1, ge=0.0, description="per W of electrical power")
     border: float = Field(6.0, ge=0.0, description="per m inside the x/y border margin")
     depth_band: float = Field(12.0, ge=0.0, description="per m inside the seabed/surface band")
     collision: float = Field(500.0, ge=0.0, description="per m closer than the safe distance")
+    crash: float = Field(
+        10000.0, ge=0.0, description="per termination caused (seabed contact, AUV collision)"
+    )
     scale: float = Field(0.01, gt=0.0, description="overall factor (demo: /100)")
 
 
@@ -122,7 +161,7 @@ class DataCollectionConfig(StrictModel):
         0.05, ge=0.0, description="urgency − this × distance picks the next target [1/m]"
     )
     distance_scale_m: float = Field(
-        285.6, gt=0.0, description="waypoint term divisor (demo: ‖(200, 200, 39.3)‖) [m]"
+        285.6, gt=0.0, description="waypoint progress divisor (demo: ‖(200, 200, 39.3)‖) [m]"
     )
     safe_distance_m: float = Field(10.0, gt=0.0, description="inter-AUV penalty distance [m]")
     crash_distance_m: float = Field(5.0, gt=0.0, description="inter-AUV collision metric [m]")
@@ -233,6 +272,8 @@ class DataCollectionEvents:
         hover_assigned_s: (n_envs, n_auvs) hover time assigned by the service [s], 0 if none.
         retargeted: (n_envs, n_auvs) bool, the AUV picked a new target this step.
         overflows: (n_envs,) int64 nodes whose arrivals did not fit this step.
+        held_targets: (n_envs, n_auvs) int64 target each AUV held during this step (before any
+            retarget at its end): the goal of this step's waypoint progress.
     """
 
     served: NDArray[np.bool_]
@@ -241,6 +282,7 @@ class DataCollectionEvents:
     hover_assigned_s: NDArray[np.float64]
     retargeted: NDArray[np.bool_]
     overflows: NDArray[np.int64]
+    held_targets: NDArray[np.int64]
 
 
 @dataclass(frozen=True, slots=True)
@@ -492,6 +534,7 @@ def step(
         hover_assigned_s=duration,
         retargeted=retarget,
         overflows=overflows,
+        held_targets=state.targets.copy(),
     )
     return new_state, events
 
@@ -503,30 +546,50 @@ def reward_terms(
     auv_pos: ArrayLike,
     seabed_depth_m: ArrayLike,
     power_w: ArrayLike,
+    start_pos: ArrayLike,
+    crashed: ArrayLike | None = None,
 ) -> dict[str, NDArray[np.float64]]:
     """Unweighted reward terms R_i of paper Eq. (7), each (n_envs, n_auvs).
 
     Args:
         cfg: task constants.
-        state: task state after :func:`step` (its targets are the current goals).
-        events: the events :func:`step` returned.
+        state: task state after :func:`step`.
+        events: the events :func:`step` returned (``held_targets``: this step's goals).
         auv_pos: (n_envs, n_auvs, 3) AUV positions at the end of the step [m].
         seabed_depth_m: (n_envs, n_auvs) seabed depth under each AUV [m].
         power_w: (n_envs, n_auvs) mean electrical power over the step [W].
+        start_pos: (n_envs, n_auvs, 3) AUV positions at the start of the step [m].
+        crashed: (n_envs, n_auvs) bool, the AUV caused this step's termination (seabed
+            contact, collision; the environment's limits decide); None: nobody.
 
     Returns:
-        ``waypoint`` = −‖p − p_target‖ / distance_scale [-];
+        ``waypoint`` = (d_prev − d_now) / distance_scale [-], d the 3-D distance to the target
+        held during the step (``events.held_targets``) at its start and at its end. This is the
+        potential-based shaping of Ng, Harada & Russell (1999), potential −d / distance_scale
+        (with γ = 1 in the difference): it rewards progress, so a policy cannot gain by stopping
+        or by ending the episode early, as it could with the demo's dense −d / distance_scale
+        (negative at every step, so every step alive cost reward and a seabed termination
+        paid). Both distances use the same target, so a retarget after a service makes no jump;
+        summed over an approach it is the net distance closed.
         ``service`` = 1 if the AUV served a node this step [-];
         ``energy`` = −P [W];
         ``border`` = :func:`~auvlab.tasks.rewards.border_penalty` with ``border_margin_m`` [m];
         ``depth_band`` = :func:`~auvlab.tasks.rewards.depth_band_penalty` (10 m above the
         seabed, 20 m below the surface) [m];
         ``collision`` = :func:`~auvlab.tasks.rewards.proximity_penalty` with
-        ``safe_distance_m`` [m].
+        ``safe_distance_m`` [m];
+        ``crash`` = −1 on the step an AUV causes a termination, else 0 [-]: with the episode
+        cut short, the end itself must cost more than staying alive (see
+        :class:`RewardWeights` for the weight).
     """
     p = np.asarray(auv_pos, dtype=np.float64)
+    p0 = np.asarray(start_pos, dtype=np.float64)
+    held = events.held_targets
+    d_prev = _target_distance(state.nodes, held, p0)
+    d_now = _target_distance(state.nodes, held, p)
+    crash = np.zeros(p.shape[:2]) if crashed is None else -np.asarray(crashed, dtype=np.float64)
     return {
-        "waypoint": -_target_distance(state.nodes, state.targets, p) / cfg.distance_scale_m,
+        "waypoint": (d_prev - d_now) / cfg.distance_scale_m,
         "service": events.served.astype(np.float64),
         "energy": -np.asarray(power_w, dtype=np.float64) + np.zeros(p.shape[:2]),
         "border": border_penalty(
@@ -536,6 +599,7 @@ def reward_terms(
             p[..., 2], seabed_depth_m, cfg.seabed_band_m, cfg.surface_band_m
         ),
         "collision": proximity_penalty(p, cfg.safe_distance_m),
+        "crash": crash + np.zeros(p.shape[:2]),
     }
 
 
