@@ -49,3 +49,10 @@ def test_render_missing_record_exits_2(tmp_path) -> None:
     res = run("render", str(tmp_path / "nothing.npz"))
     assert res.returncode == 2
     assert "nothing.npz" in res.stderr
+
+
+def test_tune_unknown_advisor_exits_2(tmp_path) -> None:
+    res = run("tune", "--advisor", "gpt", "--out", str(tmp_path / "t"))
+    assert res.returncode == 2
+    assert "tune.advisor" in res.stderr
+    assert not (tmp_path / "t").exists()

@@ -226,6 +226,104 @@ def bench_train_cmd(
 
 
 # --------------------------------------------------------------------------------------------
+# auvlab tune
+# --------------------------------------------------------------------------------------------
+@app.command("tune")
+@cli_errors
+def tune_cmd(
+    out: Annotated[Path, typer.Option("--out", help="Run folder")] = Path("runs/tune"),
+    task: Annotated[
+        str, typer.Option(help="data-collection | target-tracking")
+    ] = "data-collection",
+    sea: Annotated[str, typer.Option(help="calm | es | ves")] = "es",
+    advisor: Annotated[
+        str, typer.Option(help="heuristic (not an LLM) | openai | optuna")
+    ] = "heuristic",
+    controller: Annotated[
+        str, typer.Option(help="s-surface | pid | pvs: whose gains are tuned")
+    ] = "s-surface",
+    model: Annotated[
+        str | None, typer.Option(help="Text model (Log Analyzer, Selector, Parser)")
+    ] = None,
+    vision_model: Annotated[
+        str | None, typer.Option("--vision-model", help="Vision model (Parameter Tracking)")
+    ] = None,
+    base_url: Annotated[
+        str | None, typer.Option("--base-url", help="OpenAI-compatible endpoint")
+    ] = None,
+    api_key_env: Annotated[
+        str | None, typer.Option("--api-key-env", help="Variable holding the API key")
+    ] = None,
+    iterations: Annotated[
+        int | None, typer.Option(help="Max controller-constrained iterations")
+    ] = None,
+    train_steps: Annotated[
+        int | None, typer.Option("--train-steps", help="Training steps per iteration")
+    ] = None,
+    preferences: Annotated[
+        Path | None, typer.Option(help="Requirements/preferences TOML")
+    ] = None,
+    under_regulated: Annotated[
+        bool,
+        typer.Option("--under-regulated/--defaults", help="Start from Fig. 3's yaw ζ = (0.1, 1)"),
+    ] = True,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out")] = False,
+) -> None:
+    """LLM-enhanced joint tuning of reward weights λ and controller gains ζ (paper Sec. III-C)."""
+    from auvlab.config import validate
+    from auvlab.experiments.tune import UNDER_REGULATED, run_tune
+    from auvlab.tuning.config import TuneConfig
+
+    over = {"advisor": advisor, "model": model, "vision_model": vision_model,
+            "base_url": base_url, "api_key_env": api_key_env, "iterations": iterations,
+            "train_steps": train_steps}
+    cfg = validate(TuneConfig, {k: v for k, v in over.items() if v is not None}, prefix="tune")
+    initial = UNDER_REGULATED if under_regulated and controller == "s-surface" else None
+    res = run_tune(task, sea, cfg.advisor, out, config=cfg, controller=controller,
+                   initial=initial, preferences=preferences, resume=resume)
+    typer.echo(json.dumps({"out": str(res.out_dir), "stop_reason": res.stop_reason,
+                           "iterations": len(res.records), "best_iteration": res.best_iteration,
+                           "params": res.params}, indent=2))
+
+
+# --------------------------------------------------------------------------------------------
+# auvlab reproduce
+# --------------------------------------------------------------------------------------------
+@app.command("reproduce")
+@cli_errors
+def reproduce_cmd(
+    out: Annotated[
+        Path, typer.Option("--out", help="Output folder (rerun to resume)")
+    ] = Path("reproduce"),
+    quick: Annotated[
+        bool,
+        typer.Option("--quick/--full", help="--quick: shipped policies, small counts (default); "
+                     "--full: retrain everything with the paper's budget"),
+    ] = True,
+    seed: Annotated[int, typer.Option(help="Evaluation seed (episode i uses seed + i)")] = 1000,
+) -> None:
+    """Reproduce Table II, Figs. 3-6, the 3D views and a report into OUT (resumable)."""
+    from auvlab.experiments.reproduce import ProgressEvent, reproduce
+
+    mode = "quick" if quick else "full"
+
+    def show(e: ProgressEvent) -> None:
+        head = f"[{e.index}/{e.total}] {e.stage}"
+        if e.status == "start":
+            typer.echo(f"{head} ...", err=True)
+        elif e.status == "info":
+            typer.echo(f"{head}: {e.detail}", err=True)
+        elif e.status == "skip":
+            typer.echo(f"{head}: done earlier ({e.wall_s:.0f} s), skipped", err=True)
+        else:
+            typer.echo(f"{head}: done in {e.wall_s:.1f} s", err=True)
+
+    cmd = f"auvlab reproduce --{mode} --out {out}" + (f" --seed {seed}" if seed != 1000 else "")
+    res = reproduce(out, mode=mode, progress=show, seed=seed, command=cmd)
+    typer.echo(str(res.out / "report.md"))
+
+
+# --------------------------------------------------------------------------------------------
 # auvlab render
 # --------------------------------------------------------------------------------------------
 @app.command("render")

@@ -36,11 +36,15 @@ def test_fig3_steps_from_under_regulated_yaw(tmp_path: Path) -> None:
     assert ctrl[-1]["params"]["lambda"]["reward.waypoint"] == 2.0
     # Tracking metrics and SSN improve over the iterations; Υ rises to 1.
     ssn = [r["metrics"]["ssn"] for r in ctrl]
-    rise = [r["metrics"]["yaw.rise_time_s"] for r in ctrl]
+    rise = [r["metrics"]["yaw.rise_time"] for r in ctrl]
+    lag = [r["metrics"]["yaw.lag"] for r in ctrl]
     u = [r["utility"] for r in ctrl]
     assert ssn == sorted(ssn) and ssn[-1] > 3 * ssn[0]
-    assert rise[2] < rise[1] < rise[0]
-    assert ctrl[-1]["metrics"]["yaw.settling_time_s"] < ctrl[0]["metrics"]["yaw.settling_time_s"]
+    # at ζ1 = 0.1 no step reaches 90 % (rise time undefined), then it falls
+    assert ctrl[0]["metrics"]["yaw.rise_reached"] == 0.0 and rise[0] is None
+    assert rise[2] < rise[1] and ctrl[1]["metrics"]["yaw.rise_reached"] == 1.0
+    assert lag[2] < lag[1] < lag[0]
+    assert ctrl[-1]["metrics"]["yaw.settling_time"] < ctrl[0]["metrics"]["yaw.settling_time"]
     assert u == sorted(u) and u[-1] == pytest.approx(1.0)
     assert res.params == {"reward.waypoint": 2.0, "reward.safety": 4.0, "yaw.zeta1": 2.0,
                           "yaw.zeta2": 2.0}
@@ -55,7 +59,7 @@ def test_fig3_steps_from_under_regulated_yaw(tmp_path: Path) -> None:
 
 
 def test_patience_stops_when_nothing_improves(tmp_path: Path) -> None:
-    prob = problem(rise_time_s=1.0)  # unreachable spec: ζ1 keeps rising until the loop gives up
+    prob = problem(rise_time=1.0)  # unreachable spec: ζ1 keeps rising until the loop gives up
     res = run_tuning(config(iterations=10, patience=2), prob, FakeTrain(), fake_evaluate,
                      FakeTrack(), HeuristicAdvisor(), tmp_path)
     assert res.records[-1]["stop"] in {"patience", "advisor"}
@@ -63,7 +67,8 @@ def test_patience_stops_when_nothing_improves(tmp_path: Path) -> None:
 
 
 def test_clamped_gain_at_bound_is_recorded(tmp_path: Path) -> None:
-    prob = problem(rise_time_s=1.0)
+    # only the unreachable rise-time spec: ζ1 rises to its bound
+    prob = problem(rise_time=1.0, overshoot=None, settling_time=None, oscillation_index=None)
     res = run_tuning(config(iterations=6, patience=6), prob, FakeTrain(), fake_evaluate,
                      FakeTrack(), HeuristicAdvisor(), tmp_path)
     clamps = [c for r in res.records for c in r["clamps"]]
@@ -99,10 +104,10 @@ def test_oscillation_lowers_zeta1_and_raises_zeta2(tmp_path: Path) -> None:
     res = run_tuning(config(iterations=2, patience=5), prob, FakeTrain(), fake_evaluate,
                      FakeTrack(), HeuristicAdvisor(), tmp_path)
     first = res.records[0]
-    assert first["metrics"]["yaw.oscillation"] > 1.0
+    assert first["metrics"]["yaw.oscillation_index"] > 4.0
     # (danger time also lags its requirement, so its weight rises in the same step: "both")
     assert first["decision"]["text"] == "yaw.zeta1*=0.5, yaw.zeta2*=2, reward.safety*=2"
     assert first["decision"]["bottleneck"] == "both"
     assert res.records[1]["params"]["zeta"] == {"yaw.zeta1": 10.0, "yaw.zeta2": 0.4}
-    assert (res.records[1]["metrics"]["yaw.oscillation"]
-            < first["metrics"]["yaw.oscillation"])
+    assert (res.records[1]["metrics"]["yaw.oscillation_index"]
+            < first["metrics"]["yaw.oscillation_index"])

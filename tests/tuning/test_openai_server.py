@@ -72,7 +72,8 @@ def test_images_and_numbers_sent_valid_change_applied(tmp_path: Path) -> None:
     assert url.startswith("data:image/png;base64,")
     assert base64.b64decode(url.split(",", 1)[1])[:4] == b"\x89PNG"
     text = content[0]["text"]
-    assert "rise_time_s=19.95" in text and "overshoot=" in text and "yaw (zeta1=0.1" in text
+    assert "rise_time=n/a" in text and "rise_reached=0" in text and "lag=9.25" in text
+    assert "overshoot=" in text and "yaw (zeta1=0.1" in text and "[1/min]" in text
     assert srv.of("parameter_tracking")[0]["model"] == "gpt-4o"
     assert srv.of("log_analyzer")[0]["model"] == "deepseek-chat"
     assert isinstance(srv.of("selector")[0]["messages"][1]["content"], str)
@@ -176,7 +177,7 @@ def test_text_only_fallback_when_images_are_refused(tmp_path: Path) -> None:
     pt = srv.of("parameter_tracking")
     assert isinstance(pt[0]["messages"][1]["content"], list)  # tried with the image once
     assert all(isinstance(b["messages"][1]["content"], str) for b in pt[1:])
-    assert "rise_time_s=" in pt[1]["messages"][1]["content"]
+    assert "rise_time=" in pt[1]["messages"][1]["content"]
     assert res.records[0]["reasons"]["vision"] is False
     assert any(e["event"] == "fallback" for e in read_jsonl(tmp_path / "transcript.jsonl"))
     assert res.records[1]["params"]["zeta"]["yaw.zeta1"] == pytest.approx(1.0)

@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pydantic import ValidationError
-from tuning_fakes import config, problem, simulate_yaw
+from tuning_fakes import config, problem, simulate_yaw, yaw_features
 
+from auvlab.control.metrics import channel_features
 from auvlab.errors import ConfigError
 from auvlab.tuning.advisors import HeuristicAdvisor, OptunaAdvisor, make_advisor
 from auvlab.tuning.client import NO_KEY, read_api_key
 from auvlab.tuning.context import environment_abstract, summarise_series
-from auvlab.tuning.features import tracking_features
 from auvlab.tuning.memory import Memory, MemoryRecord
 from auvlab.tuning.preferences import load_preferences, utility
 from auvlab.tuning.schemas import MAX_REASON_CHARS, ParamSpec, Proposal, apply_proposal
@@ -68,16 +68,18 @@ def test_erfsl_summary_and_environment_abstract() -> None:
 
 def test_features_on_the_simulated_plant() -> None:
     t, ref, y, u = simulate_yaw(2.0, 1.0)
-    f = tracking_features(t, ref, y, u)
-    slow = tracking_features(*simulate_yaw(0.1, 1.0))
-    assert slow["rise_time_s"] > 2 * f["rise_time_s"] and slow["lag_s"] > f["lag_s"]
-    assert slow["settled_fraction"] == 0.0 and f["settled_fraction"] == 1.0
+    f = yaw_features(t, ref, y, u)
+    slow = yaw_features(*simulate_yaw(0.1, 1.0))
+    assert slow["rise_reached"] == 0.0 and f["rise_reached"] == 1.0 and f["rise_time"] < 9.0
+    assert slow["lag"] > f["lag"] and slow["nrmse"] > f["nrmse"]
+    # the slow loop never settles within a 20-s hold (counts the full hold); the fast one does
+    assert slow["settling_time"] == pytest.approx(20.0) and f["settling_time"] < 20.0
     assert 0 <= f["saturation"] <= 1
     # A pure delayed copy has the delay as lag and no overshoot.
     tt = np.arange(400) * 0.1
     r = np.where(tt > 10, 1.0, 0.0)
-    g = tracking_features(tt, r, np.roll(r, 20))
-    assert g["lag_s"] == pytest.approx(2.0) and g["overshoot"] == 0.0
+    g = channel_features(tt, r, np.roll(r, 20), min_hold=5.0)
+    assert g["lag"] == pytest.approx(2.0) and g["overshoot"] == 0.0
 
 
 def test_memory_keeps_latest_plus_best() -> None:
@@ -116,9 +118,9 @@ def test_api_key_only_from_environment(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_default_preferences_templates_and_factory(tmp_path: Path) -> None:
     prefs = load_preferences()
-    assert prefs.task == "data-collection" and prefs.tracking["yaw"].rise_time_s == 8.0
-    assert utility(prefs, {"ssn": 9.0, "danger_time": 10.0, "energy_kj": 100.0}) == 1.0
-    assert 0 < utility(prefs, {"ssn": 4.5, "danger_time": 100.0, "energy_kj": 100.0}) < 1
+    assert prefs.task == "data-collection" and prefs.tracking["yaw"].nrmse == 0.05
+    assert utility(prefs, {"ssn": 9.0, "dt": 10.0, "ec": 200.0}) == 1.0
+    assert 0 < utility(prefs, {"ssn": 4.5, "dt": 100.0, "ec": 200.0}) < 1
     bad = tmp_path / "p.toml"
     bad.write_text('task = "x"\n[[requirements]]\nmetric = "ssn"\ngoal = "up"\ntarget = 1\n')
     with pytest.raises(ConfigError, match="requirements.0.goal"):

@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
+from auvlab.control.metrics import channel_features, nrmse
 from auvlab.errors import AuvlabError
 from auvlab.tuning.config import TuneConfig
-from auvlab.tuning.features import tracking_features
 from auvlab.tuning.loop import TuningProblem
 from auvlab.tuning.preferences import ChannelSpec, Preferences, Requirement
 from auvlab.tuning.protocols import (
@@ -31,8 +31,8 @@ from auvlab.tuning.protocols import (
 )
 from auvlab.tuning.schemas import ParamSpace, ParamSpec
 
-__all__ = ["simulate_yaw", "FakeTrain", "FakeTrack", "fake_evaluate", "problem", "Crash",
-           "FakeLLM", "good_replies"]
+__all__ = ["simulate_yaw", "yaw_features", "FakeTrain", "FakeTrack", "fake_evaluate", "problem",
+           "Crash", "FakeLLM", "good_replies"]
 
 LEVELS = (0.0, 1.0, -0.5, 0.8, 0.0, 1.2)  # heading reference steps [rad]
 
@@ -62,7 +62,14 @@ def _quality(params: dict[str, float], ideal: bool) -> float:
     if ideal:
         return 1.0
     t, ref, y, u = simulate_yaw(params["yaw.zeta1"], params["yaw.zeta2"])
-    return float(np.clip(1.2 - tracking_features(t, ref, y)["nrmse"], 0.0, 1.0))
+    return float(np.clip(1.2 - nrmse(ref, y), 0.0, 1.0))
+
+
+def yaw_features(t: np.ndarray, ref: np.ndarray, y: np.ndarray,
+                 u: np.ndarray | None = None) -> dict[str, float]:
+    """The plant's features in the tracking experiment's yaw units and settings (deg)."""
+    return channel_features(t, np.degrees(ref), np.degrees(y), u, None if u is None else 1.0,
+                            angle=True, band=1.0, min_step=10.0, settle_abs=2.0)
 
 
 class Crash(AuvlabError):
@@ -135,11 +142,17 @@ class FakeTrack:
             plot = workdir / "yaw.png"
             fig.savefig(plot, dpi=50, metadata={"Software": None})
             plt.close(fig)
-        return TrackingResult({"yaw": ChannelTracking(tracking_features(t, ref, y, u), plot)})
+        return TrackingResult({"yaw": ChannelTracking(yaw_features(t, ref, y, u), plot)})
 
 
-def problem(rise_time_s: float = 9.0) -> TuningProblem:
-    """Two reward weights and one S-surface channel (yaw), starting under-regulated."""
+def problem(rise_time: float = 9.0, **spec: float | None) -> TuningProblem:
+    """Two reward weights and one S-surface channel (yaw), starting under-regulated.
+
+    The yaw spec is in :func:`~auvlab.control.metrics.channel_features` units; ``spec``
+    overrides its other limits (None: no limit). Oscillation: the plant's reference changes
+    every 20 s, so a damped response crosses about 3 times a minute (measured 2-2.5 /min for
+    ζ1 <= 2) and a ringing one 7-12 /min (ζ1 >= 4): 4 /min separates them.
+    """
     space = ParamSpace(specs=(
         ParamSpec(name="reward.waypoint", kind="reward_weight", default=1.0, lower=0.01,
                   upper=100.0, description="waypoint tracking and service bonus"),
@@ -158,8 +171,9 @@ def problem(rise_time_s: float = 9.0) -> TuningProblem:
                         term="reward.waypoint"),
             Requirement(metric="danger_time", goal="lower", target=50.0, term="reward.safety"),
         ],
-        tracking={"yaw": ChannelSpec(rise_time_s=rise_time_s, overshoot=0.1, settling_time_s=15.0,
-                                     oscillation=1.0)},
+        tracking={"yaw": ChannelSpec(**{"rise_time": rise_time, "overshoot": 10.0,
+                                        "settling_time": 15.0, "oscillation_index": 4.0,
+                                        **spec})},
     )
     facts = {"sea": {"preset": "ES", "max_water_speed_m_s": 2.0}, "vehicle": "REMUS 100"}
     return TuningProblem(space=space, preferences=prefs, env_facts=facts)

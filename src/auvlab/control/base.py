@@ -283,7 +283,10 @@ class LawController:
         return out
 
 
-@njit(cache=True)
+# Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
+# raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
+# (seen twice while developing). Compiling per process costs seconds and is always correct.
+@njit
 def _batch_law(law, cp, cs, eta, nu, ua, ref, vw, dt, out):  # type: ignore[no-untyped-def]
     for b in range(eta.shape[0]):
         law(cp, cs[b], eta[b], nu[b], ua[b], ref[b], vw[b], dt, out[b])

@@ -39,7 +39,10 @@ __all__ = ["ClosedLoopLog", "closed_loop_kernel", "closed_loop_kernel_serial", "
 _METHODS = {"euler": 0, "rk4": 1}
 
 
-@njit(cache=True)
+# Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
+# raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
+# (seen twice while developing). Compiling per process costs seconds and is always correct.
+@njit
 def _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
                   log_eta, log_nu, log_ua, log_uc, log_vw, b):
     """``n_sub`` closed-loop sub-steps of vehicle ``b`` (the body of both batch kernels)."""
@@ -69,7 +72,10 @@ def _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, m
                 log_vw[b, k, i] = vw[i]
 
 
-@njit(cache=True, parallel=True)
+# Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
+# raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
+# (seen twice while developing). Compiling per process costs seconds and is always correct.
+@njit(parallel=True)
 def closed_loop_kernel(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
                        log_eta, log_nu, log_ua, log_uc, log_vw):
     """``n_sub`` closed-loop sub-steps for a batch, in place.
@@ -90,7 +96,10 @@ def closed_loop_kernel(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_s
                       log_eta, log_nu, log_ua, log_uc, log_vw, b)
 
 
-@njit(cache=True)
+# Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
+# raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
+# (seen twice while developing). Compiling per process costs seconds and is always correct.
+@njit
 def closed_loop_kernel_serial(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub,  # type: ignore[no-untyped-def]
                               method, log_eta, log_nu, log_ua, log_uc, log_vw):
     """:func:`closed_loop_kernel` on one thread: small batches, where threads only cost."""

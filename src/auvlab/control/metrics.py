@@ -20,6 +20,14 @@ units (depth in m, yaw in deg: :func:`channel_metrics` wraps yaw errors to +-180
   reporting.
 * ``saturation``: fraction of samples with the command at the actuator limit (>= 99 %).
 * ``control_effort``: RMS command (deg); ``control_rate``: mean |d command / dt| (deg/s).
+
+:func:`channel_features` adds ``rise_reached`` (fraction of holds that reach 90 % of their
+change: a response too slow for any hold leaves ``rise_time`` NaN, and this says why) and two
+record-wide metrics that need no holds, so they also describe tracking of a continuously varying
+reference (an RL policy's): ``nrmse`` (``rmse`` divided by the reference's standard deviation)
+and ``lag`` (the delay that best aligns response with reference, by cross-correlation). The LLM
+loop (:mod:`auvlab.tuning`) uses :func:`channel_features`; :data:`METRIC_DOC` documents every
+key.
 """
 
 from __future__ import annotations
@@ -29,10 +37,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["HoldSegment", "find_holds", "oscillation_index", "channel_metrics", "METRIC_KEYS"]
+__all__ = ["HoldSegment", "find_holds", "oscillation_index", "channel_metrics", "METRIC_KEYS",
+           "nrmse", "lag_time", "channel_features", "FEATURE_KEYS", "METRIC_DOC"]
 
 METRIC_KEYS = ("rmse", "iae", "overshoot", "rise_time", "settling_time", "oscillation_index",
                "saturation", "control_effort", "control_rate")
+FEATURE_KEYS = (*METRIC_KEYS, "rise_reached", "nrmse", "lag")
+"""Keys of :func:`channel_features`: :data:`METRIC_KEYS` plus ``rise_reached``, ``nrmse``,
+``lag``."""
+
+METRIC_DOC: dict[str, str] = {
+    "rmse": "RMS tracking error [channel unit: m or deg]",
+    "iae": "integral of |error| dt [channel unit x s]",
+    "overshoot": "largest excursion past a new reference level, % of the change (max over holds)",
+    "rise_time": "10 %->90 % of a reference change [s] (mean over holds that reach 90 %)",
+    "settling_time": "time until |error| stays inside the settling band [s] (mean over holds; a "
+                     "hold that never settles counts its full length)",
+    "oscillation_index": "zero crossings of the error per minute, with hysteresis [1/min] "
+                         "(damped: about one per reference change; limit cycle: 120/period)",
+    "saturation": "fraction of samples with the fin command at >= 99 % of its limit [-]",
+    "control_effort": "RMS fin command [deg]",
+    "control_rate": "mean |d fin command / dt| [deg/s]",
+    "rise_reached": "fraction of holds whose response reached 90 % of the change [-] (0: "
+                    "sluggish, rise_time then undefined)",
+    "nrmse": "rmse divided by the reference's standard deviation [-]",
+    "lag": "delay that best aligns the response with the reference (cross-correlation) [s]",
+}
+"""Meaning and unit of every key of :func:`channel_features` (NaN/absent: does not apply)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,6 +116,13 @@ def oscillation_index(e: np.ndarray, dt: float, band: float) -> float:
     return 60.0 * count / duration if duration > 0 else 0.0
 
 
+def _progress(ref: np.ndarray, e: np.ndarray, h: HoldSegment) -> np.ndarray:
+    """Fraction of the change made, from the change start to the hold's end (1 = new value)."""
+    seg = slice(h.change_start, h.stop)
+    # response relative to the old value, y - old = (ref - old) - e (e already wrapped)
+    return ((ref[seg] - h.old) - e[seg]) / (h.new - h.old)
+
+
 def channel_metrics(t: np.ndarray, ref: np.ndarray, y: np.ndarray,
                     command: np.ndarray | None = None, limit: float | None = None,
                     angle: bool = False, band: float = 0.1, min_hold: float = 10.0,
@@ -118,10 +156,7 @@ def channel_metrics(t: np.ndarray, ref: np.ndarray, y: np.ndarray,
         over, rise, settle = [], [], []
         for h in holds:
             step = h.new - h.old
-            seg = slice(h.change_start, h.stop)
-            # response relative to the old value, y - old = (ref - old) - e (e already wrapped)
-            prog = (ref[seg] - h.old) - e[seg]
-            frac = prog / step
+            frac = _progress(ref, e, h)
             over.append(max(0.0, float(np.max(frac[h.start - h.change_start:])) - 1.0) * 100.0)
             k10 = np.argmax(frac >= 0.1) if np.any(frac >= 0.1) else None
             k90 = np.argmax(frac >= 0.9) if np.any(frac >= 0.9) else None
@@ -145,4 +180,61 @@ def channel_metrics(t: np.ndarray, ref: np.ndarray, y: np.ndarray,
             out["saturation"] = float(np.mean(np.abs(cmd) >= 0.99 * limit))
         out["control_effort"] = float(np.degrees(np.sqrt(np.mean(cmd * cmd))))
         out["control_rate"] = float(np.degrees(np.mean(np.abs(np.diff(cmd))) / dt))
+    return out
+
+
+def nrmse(ref: np.ndarray, y: np.ndarray, angle: bool = False) -> float:
+    """RMS of ``ref - y`` (wrapped to +-180 for ``angle``) over the standard deviation of ``ref``.
+
+    Returns NaN for a constant reference (nothing to normalise by).
+    """
+    e = np.asarray(ref, dtype=np.float64) - np.asarray(y, dtype=np.float64)
+    if angle:
+        e = (e + 180.0) % 360.0 - 180.0
+    sd = float(np.std(ref))
+    return float(np.sqrt(np.mean(e * e)) / sd) if sd > 1e-12 else math.nan
+
+
+def lag_time(ref: np.ndarray, y: np.ndarray, dt: float, max_lag: float = 10.0) -> float:
+    """Delay k dt in [0, max_lag] that maximises the mean product of the centred signals.
+
+    ``y`` delayed by exactly d s relative to ``ref`` gives d (to the sample). NaN for a
+    constant reference.
+    """
+    r = np.asarray(ref, dtype=np.float64)
+    x = np.asarray(y, dtype=np.float64)
+    if float(np.std(r)) <= 1e-12:
+        return math.nan
+    rc, yc = r - r.mean(), x - x.mean()
+    n = len(r)
+    best, best_k = -math.inf, 0
+    for k in range(min(n - 1, int(max_lag / dt)) + 1):
+        c = float(np.dot(rc[: n - k], yc[k:])) / (n - k)
+        if c > best:
+            best, best_k = c, k
+    return best_k * dt
+
+
+def channel_features(t: np.ndarray, ref: np.ndarray, y: np.ndarray,
+                     command: np.ndarray | None = None, limit: float | None = None,
+                     angle: bool = False, max_lag: float = 10.0,
+                     **kwargs: float) -> dict[str, float]:
+    """:func:`channel_metrics` plus ``rise_reached``, ``nrmse`` and ``lag`` (:data:`FEATURE_KEYS`).
+
+    Args:
+        t, ref, y, command, limit, angle: as for :func:`channel_metrics`.
+        max_lag: largest delay searched by :func:`lag_time` [s].
+        **kwargs: the remaining :func:`channel_metrics` options (``band``, ``min_hold``,
+            ``min_step``, ``settle_frac``, ``settle_abs``).
+    """
+    out = channel_metrics(t, ref, y, command, limit, angle=angle, **kwargs)
+    dt = float(t[1] - t[0])
+    holds = find_holds(ref, dt, kwargs.get("min_hold", 10.0), kwargs.get("min_step", 0.0))
+    e = ref - y
+    if angle:
+        e = (e + 180.0) % 360.0 - 180.0
+    out["rise_reached"] = (float(np.mean([np.any(_progress(ref, e, h) >= 0.9) for h in holds]))
+                           if holds else math.nan)
+    out["nrmse"] = nrmse(ref, y, angle)
+    out["lag"] = lag_time(ref, y, dt, max_lag)
     return out

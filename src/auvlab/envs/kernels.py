@@ -52,7 +52,10 @@ def _speed_through_water(e, v, vw):  # type: ignore[no-untyped-def]
     return math.sqrt(du * du + dv * dv + dw * dw)
 
 
-@njit(cache=True, inline="always")
+# Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
+# raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
+# (seen twice while developing). Compiling per process costs seconds and is always correct.
+@njit(inline="always")
 def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
                  le, ln, la, lv, vw, vm, uc, depth, grid, ls, lh):
     for k in range(n_sub):
@@ -74,7 +77,10 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
         lh[k] = bilinear_depth(depth, grid[0], grid[1], grid[2], grid[3], e[0], e[1]) - e[2]
 
 
-@njit(cache=True, parallel=True)
+# Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
+# raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
+# (seen twice while developing). Compiling per process costs seconds and is always correct.
+@njit(parallel=True)
 def env_substeps(law, cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub,  # type: ignore[no-untyped-def]
                  method, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt):
     """``n_sub`` closed-loop sub-steps of every vehicle of every environment, in place.
@@ -104,7 +110,10 @@ def env_substeps(law, cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, 
                      log_alt[b])
 
 
-@njit(cache=True)
+# Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
+# raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
+# (seen twice while developing). Compiling per process costs seconds and is always correct.
+@njit
 def env_substeps_serial(law, cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub,  # type: ignore[no-untyped-def]
                         method, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed,
                         log_alt):

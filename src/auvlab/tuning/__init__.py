@@ -1,11 +1,13 @@
 """LLM-enhanced joint optimisation of reward weights and controller gains (paper Sec. III-C).
 
 Modules: :mod:`~auvlab.tuning.schemas` (parameter space, bounded proposal), :mod:`.protocols`
-(the injected ``train``/``evaluate``/``track`` callables), :mod:`.features` (numeric tracking
-features), :mod:`.preferences` (requirements TOML, utility Υ), :mod:`.context` (Fig. 2 context),
-:mod:`.memory`, :mod:`.templates` (``prompts/*.md``), :mod:`.client` (OpenAI-compatible),
-:mod:`.transcript` (JSONL, redaction, replay), :mod:`.advisors` (openai, heuristic, optuna),
-:mod:`.loop` (:func:`run_tuning`), :mod:`.figures` (Fig. 3-style summary).
+(the injected ``train``/``evaluate``/``track`` callables; tracking features come from
+:func:`auvlab.control.metrics.channel_features`), :mod:`.preferences` (requirements TOML,
+utility Υ), :mod:`.context` (Fig. 2 context), :mod:`.memory`, :mod:`.templates`
+(``prompts/*.md``), :mod:`.client` (OpenAI-compatible), :mod:`.transcript` (JSONL, redaction,
+replay), :mod:`.advisors` (openai, heuristic, optuna), :mod:`.loop` (:func:`run_tuning`),
+:mod:`.figures` (Fig. 3-style summary). The real-task adapters are
+:mod:`auvlab.experiments.tune`.
 """
 
 from __future__ import annotations

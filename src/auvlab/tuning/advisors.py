@@ -27,6 +27,7 @@ from auvlab.tuning.client import ChatClient
 from auvlab.tuning.config import TuneConfig
 from auvlab.tuning.context import Context
 from auvlab.tuning.errors import AdvisorError
+from auvlab.tuning.preferences import ChannelSpec
 from auvlab.tuning.schemas import MAX_REASON_CHARS, Bottleneck, Change, ParamSpec, Proposal
 from auvlab.tuning.templates import render
 from auvlab.tuning.transcript import ReplayCache, Transcript
@@ -229,13 +230,21 @@ class HeuristicRules(StrictModel):
 class HeuristicAdvisor:
     """A deterministic rule-based expert; **not an LLM** (decisions come from fixed rules).
 
-    Controller rules, per channel with a tracking spec, in order:
+    It reads the tracking features of :func:`auvlab.control.metrics.channel_features` (the same
+    numbers the LLM gets; units in :data:`~auvlab.control.metrics.METRIC_DOC`) against each
+    channel's :class:`~auvlab.tuning.preferences.ChannelSpec`. Controller rules, per channel
+    with a spec, in order:
 
-    1. oscillation above spec ⇒ ζ1 × 1/small_step and ζ2 × small_step (paper: depth);
-    2. overshoot above spec ⇒ ζ2 × small_step;
-    3. rise time above spec (sluggish) ⇒ ζ1 × large_step if beyond far_factor × spec, else
-       × small_step (paper Fig. 3: ×10 then ×2);
-    4. settling time above spec (residual poor regulation) ⇒ ζ2 × small_step.
+    1. ``oscillation_index`` above spec [1/min] ⇒ ζ1 × 1/small_step and ζ2 × small_step
+       (paper: depth);
+    2. sluggish ⇒ ζ1 × large_step if far, else × small_step (paper Fig. 3: ×10 then ×2).
+       Sluggish means: no hold reached 90 % of its change (``rise_reached`` = 0: far); or
+       ``rise_time`` above spec; or ``nrmse`` above spec; or, for a reference without holds
+       (an RL policy's: ``rise_reached`` NaN), ``lag`` above spec. Far: beyond far_factor ×
+       the spec. It comes before overshoot because a loop too slow to follow the reference
+       overshoots when it catches up; damping does not cure slowness;
+    3. ``overshoot`` above spec [%] ⇒ ζ2 × small_step;
+    4. ``settling_time`` above spec (residual poor regulation) ⇒ ζ2 × small_step.
 
     A gain already at its bound in the needed direction marks the channel's controller limit.
     Reward rule (Ideal stage, or once no channel is sluggish): the requirement with the lowest
@@ -295,26 +304,30 @@ class HeuristicAdvisor:
         if spec is None or (z1 is None and z2 is None):
             return [], [], False, False
         r = self.rules
-        rise, settle = f.get("rise_time_s"), f.get("settling_time_s")
-        over, osc = f.get("overshoot", 0.0), f.get("oscillation", 0.0)
+        rise, settle = _num(f, "rise_time"), _num(f, "settling_time")
+        over, osc = _num(f, "overshoot"), _num(f, "oscillation_index")
+        reached, lag = _num(f, "rise_reached"), _num(f, "lag")
         want: list[tuple[ParamSpec | None, float, str]] = []
         sluggish = False
-        if spec.oscillation is not None and osc > spec.oscillation:
-            why = f"{ch}: oscillation {osc:.3g} > {spec.oscillation:g}: lower ζ1, raise ζ2"
+        slow = _sluggish(spec, r.far_factor, rise, reached, _num(f, "nrmse"), lag)
+        if spec.oscillation_index is not None and osc is not None \
+                and osc > spec.oscillation_index:
+            why = (f"{ch}: oscillation {osc:.3g} /min > {spec.oscillation_index:g} /min: "
+                   "lower ζ1, raise ζ2")
             want = [(z1, 1.0 / r.small_step, why), (z2, r.small_step, why)]
-        elif spec.overshoot is not None and over > spec.overshoot:
-            want = [(z2, r.small_step, f"{ch}: overshoot {over:.3g} > {spec.overshoot:g}: "
-                     "raise ζ2 (damping)")]
-        elif spec.rise_time_s is not None and rise is not None and rise > spec.rise_time_s:
+        elif slow is not None:
+            far, what = slow
             sluggish = True
-            far = rise > r.far_factor * spec.rise_time_s
             step = r.large_step if far else r.small_step
-            want = [(z1, step, f"{ch}: sluggish, rise time {rise:.3g} s > {spec.rise_time_s:g} s "
-                     f"({'far' if far else 'near'}): ζ1 ×{step:g}")]
-        elif spec.settling_time_s is not None and settle is not None \
-                and settle > spec.settling_time_s:
+            want = [(z1, step, f"{ch}: sluggish, {what} ({'far' if far else 'near'}): "
+                     f"ζ1 ×{step:g}")]
+        elif spec.overshoot is not None and over is not None and over > spec.overshoot:
+            want = [(z2, r.small_step, f"{ch}: overshoot {over:.3g} % > {spec.overshoot:g} %: "
+                     "raise ζ2 (damping)")]
+        elif spec.settling_time is not None and settle is not None \
+                and settle > spec.settling_time:
             want = [(z2, r.small_step, f"{ch}: settling {settle:.3g} s > "
-                     f"{spec.settling_time_s:g} s: raise ζ2")]
+                     f"{spec.settling_time:g} s: raise ζ2")]
         changes, reasons, limit = [], [], False
         for s, factor, why in want:
             if s is None or s.name not in ctx.allowed:
@@ -353,10 +366,36 @@ class HeuristicAdvisor:
         return changes, reasons
 
 
+def _num(f: Mapping[str, float], key: str) -> float | None:
+    """A finite feature value, or None (missing, NaN: the feature does not apply)."""
+    v = f.get(key)
+    return float(v) if v is not None and math.isfinite(v) else None
+
+
+def _sluggish(spec: ChannelSpec, far_factor: float, rise: float | None, reached: float | None,
+              nrmse: float | None, lag: float | None) -> tuple[bool, str] | None:
+    """(far, why) when the channel responds too slowly for its spec, else None."""
+    if spec.rise_time is not None and reached is not None and reached == 0.0:
+        return True, "no hold reached 90 % of its change"
+    if spec.rise_time is not None and rise is not None and rise > spec.rise_time:
+        return (rise > far_factor * spec.rise_time,
+                f"rise time {rise:.3g} s > {spec.rise_time:g} s")
+    if spec.nrmse is not None and nrmse is not None and nrmse > spec.nrmse:
+        return nrmse > far_factor * spec.nrmse, f"nrmse {nrmse:.3g} > {spec.nrmse:g}"
+    if reached is None and spec.lag is not None and lag is not None and lag > spec.lag:
+        return lag > far_factor * spec.lag, f"lag {lag:.3g} s > {spec.lag:g} s"
+    return None
+
+
+#: gains that play the S-surface roles in other laws (PID: kp ~ ζ1 stiffness, kd ~ ζ2 damping)
+ROLE_ALIASES: dict[str, tuple[str, ...]] = {"zeta1": ("zeta1", "kp"), "zeta2": ("zeta2", "kd")}
+
+
 def _gain(ctx: Context, channel: str, role: str) -> ParamSpec | None:
-    for s in ctx.space.specs:
-        if s.kind == "controller_gain" and s.channel == channel and s.role == role:
-            return s
+    for r in ROLE_ALIASES.get(role, (role,)):
+        for s in ctx.space.specs:
+            if s.kind == "controller_gain" and s.channel == channel and s.role == r:
+                return s
     return None
 
 

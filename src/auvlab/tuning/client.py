@@ -2,9 +2,10 @@
 
 What it adds: a model per module, JSON mode (dropped once if the server refuses it), base64 PNG
 image parts for the vision module with a text-only fallback (config flag, or once the server
-refuses images), timeouts, its own retry loop with exponential backoff on timeouts, connection
-errors, 429 and 5xx (the ``openai`` client's own retries are off, so the count is exact), every
-request and response in the transcript, and answers from a replay cache when one is given.
+refuses images or fails a request that carries them), timeouts, its own retry loop with
+exponential backoff on timeouts, connection errors, 429 and 5xx (the ``openai`` client's own
+retries are off, so the count is exact), every request and response in the transcript, and
+answers from a replay cache when one is given.
 
 The API key is read only from the environment variable named in the config; it is passed to the
 ``openai`` client and to the transcript's redaction list, never logged or written.
@@ -171,12 +172,17 @@ class ChatClient:
             return self._send(module, model, system, user, images if use_images else (), key,
                               iteration)
         except LLMTransportError as exc:
-            if not (use_images and _is_image_refusal(exc)):
+            if not use_images:
                 raise
             # The model cannot see: fall back to text only (the numbers are in the text anyway).
+            # Servers say so differently: OpenAI and vLLM refuse with a 400 naming images;
+            # llama.cpp's server answers 500 when a text-only chat template meets a list of
+            # content parts. So any failure of an image request, after its retries, gets one
+            # text-only attempt; if that fails too, its error is raised.
             self._vision_ok = False
-            self.transcript.write("fallback", module=module, iteration=iteration,
-                                  what="text-only: the endpoint refused image input",
+            what = ("text-only: the endpoint refused image input" if _is_image_refusal(exc)
+                    else "text-only: the request with images failed; retried without them")
+            self.transcript.write("fallback", module=module, iteration=iteration, what=what,
                                   error=str(exc))
             return self._send(module, model, system, user, (), key, iteration)
 

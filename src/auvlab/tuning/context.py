@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from auvlab.tuning.features import FEATURE_DOC
+from auvlab.control.metrics import METRIC_DOC
 from auvlab.tuning.memory import MemoryRecord
 from auvlab.tuning.preferences import Preferences, RequirementStatus
 from auvlab.tuning.protocols import TrackingResult, TrainResult
@@ -201,10 +201,12 @@ class Context:
         if self.tracking is None:
             return "(no tracking experiment in this stage)"
         lines = []
+        keys: dict[str, None] = {}
         for ch, tr in self.tracking.channels.items():
+            keys.update(dict.fromkeys(tr.features))
             gains = ", ".join(f"{s.role or s.name}={self.params[s.name]:.4g}"
                               for s in self.space.specs if s.channel == ch)
-            feats = ", ".join(f"{k}={v:.4g}" for k, v in tr.features.items())
+            feats = ", ".join(f"{k}={_fmt(float(v))}" for k, v in tr.features.items())
             spec = self.preferences.tracking.get(ch)
             limits = ""
             if spec is not None:
@@ -212,11 +214,12 @@ class Context:
                        if k != "description" and v is not None}
                 limits = " | spec (max): " + ", ".join(f"{k}<={v:g}" for k, v in lim.items())
             lines.append(f"- {ch} ({gains}): {feats}{limits}")
-        lines.append("Feature meanings: " + "; ".join(f"{k}: {v}" for k, v in FEATURE_DOC.items()))
+        lines.append("Feature meanings (n/a: does not apply to this reference): " + "; ".join(
+            f"{k}: {METRIC_DOC[k]}" for k in keys if k in METRIC_DOC))
         return "\n".join(lines)
 
 
 def _fmt(v: Any) -> str:
     if isinstance(v, float):
-        return f"{v:.4g}"
+        return f"{v:.4g}" if np.isfinite(v) else "n/a"
     return "n/a" if v is None else str(v)

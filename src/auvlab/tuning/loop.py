@@ -317,6 +317,8 @@ def _iteration(config: TuneConfig, problem: TuningProblem, st: _State, train: Tr
         "min_improvement": config.min_improvement,
         "stop": stop,
     }
+    if tracking is not None and tracking.info:
+        rec["tracking_info"] = dict(tracking.info)
     if ev.trajectories:
         rec["trajectories"] = {k: _decimate(v) for k, v in ev.trajectories.items()}
     transcript.write("advice", iteration=i, stage=stage.name, advisor=advisor.name,

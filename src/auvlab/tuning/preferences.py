@@ -51,12 +51,20 @@ class Requirement(StrictModel):
 
 
 class ChannelSpec(StrictModel):
-    """Tracking specification (maxima) of one controller channel; None = no limit."""
+    """Tracking specification (maxima) of one controller channel; None = no limit.
 
-    rise_time_s: float | None = Field(default=None, gt=0.0)
-    overshoot: float | None = Field(default=None, ge=0.0)
-    settling_time_s: float | None = Field(default=None, gt=0.0)
-    oscillation: float | None = Field(default=None, ge=0.0)
+    Field names and units are those of :func:`auvlab.control.metrics.channel_features` (see
+    :data:`~auvlab.control.metrics.METRIC_DOC`), so a spec reads against the features directly.
+    """
+
+    rise_time: float | None = Field(default=None, gt=0.0, description="[s]")
+    overshoot: float | None = Field(default=None, ge=0.0, description="[% of the change]")
+    settling_time: float | None = Field(default=None, gt=0.0, description="[s]")
+    oscillation_index: float | None = Field(
+        default=None, ge=0.0, description="error zero crossings [1/min]")
+    nrmse: float | None = Field(default=None, gt=0.0, description="rmse / std(reference) [-]")
+    lag: float | None = Field(
+        default=None, gt=0.0, description="[s]; judged only for references without holds")
     description: str = ""
 
 

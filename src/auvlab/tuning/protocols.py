@@ -84,8 +84,9 @@ class ChannelTracking:
     """Tracking performance of one controller channel.
 
     Attributes:
-        features: numeric features (see :func:`auvlab.tuning.features.tracking_features`);
-            always sent with the plot because LLMs misread plots.
+        features: numeric features (:func:`auvlab.control.metrics.channel_features`, units in
+            :data:`~auvlab.control.metrics.METRIC_DOC`); always sent with the plot because
+            LLMs misread plots.
         plot: path of the reference-vs-response PNG, or None.
     """
 
@@ -95,9 +96,16 @@ class ChannelTracking:
 
 @dataclass(frozen=True, slots=True)
 class TrackingResult:
-    """The tracking experiment's result, by channel (``"yaw"``, ``"depth"``)."""
+    """The tracking experiment's result, by channel (``"yaw"``, ``"depth"``).
+
+    Attributes:
+        channels: per-channel features and plot.
+        info: anything JSON-serialisable the iteration record should keep (e.g. where the
+            reference came from); written as the record's ``tracking_info``.
+    """
 
     channels: Mapping[str, ChannelTracking]
+    info: Mapping[str, Any] = field(default_factory=dict)
 
 
 class Train(Protocol):
