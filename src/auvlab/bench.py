@@ -284,6 +284,46 @@ def _closed_loop(s: BenchSettings) -> list[dict[str, Any]]:
     return out
 
 
+@njit
+def _law_loop(law, cp, cs, eta, nu, ua, ref, vw, dt, out, n_rep):  # type: ignore[no-untyped-def]
+    for _ in range(n_rep):
+        for b in range(eta.shape[0]):
+            law(cp, cs[b], eta[b], nu[b], ua[b], ref[b], vw[b], dt, out[b])
+
+
+@sim_case("controller_cost")
+def _controller_cost(s: BenchSettings) -> list[dict[str, Any]]:
+    """One thread, batch of 1024: a control-law call against a vehicle sub-step.
+
+    ``law_calls_per_s`` counts calls of the controller's per-vehicle law alone (held state, so it
+    measures the law's arithmetic); the ``dynamics_serial`` record is the vehicle sub-step alone
+    on one thread, for the same batch.
+    """
+    from auvlab.control import make_controller, pack_reference
+    from auvlab.sim.vehicle.kernels import step_batch_serial
+    from auvlab.sim.vehicle.remus100 import Remus100Params
+
+    batch, n_rep = 1024, 20
+    state, uc, vw = _dynamics_inputs(batch)
+    p = Remus100Params().pack()
+    out = []
+    rate = best_rate(lambda: step_batch_serial(p, state.eta, state.nu, state.u_actual, uc, vw,
+                                               0.05, n_rep, 0), batch * n_rep, s)
+    out.append(record("dynamics_serial", batch=batch, backend="numba",
+                      vehicle_substeps_per_s=rate, threads=1, ns_per_vehicle_substep=1e9 / rate))
+    ref = pack_reference(batch, 1200.0, theta=0.05, psi_dot=0.02)
+    for name in ("s-surface", "pid", "pvs"):
+        ctrl = make_controller(name, batch=batch)
+        eta, nu, ua = (np.ascontiguousarray(a) for a in (state.eta, state.nu, state.u_actual))
+        cmd = np.empty((batch, 3))
+        rate = best_rate(lambda c=ctrl, e=eta, v=nu, a=ua, o=cmd: _law_loop(
+            c.law, c._cp, c.state.data, e, v, a, ref, vw, 0.05, o, n_rep), batch * n_rep, s)
+        out.append(record(f"controller_law_{name}", batch=batch, backend="numba",
+                          vehicle_substeps_per_s=rate, threads=1,
+                          ns_per_vehicle_substep=1e9 / rate))
+    return out
+
+
 def bench_sim(quick: bool = False) -> list[dict[str, Any]]:
     """Run every registered case; add ratios against the baselines.
 
