@@ -286,9 +286,11 @@ def _closed_loop(s: BenchSettings) -> list[dict[str, Any]]:
 
 @njit
 def _law_loop(law, cp, cs, eta, nu, ua, ref, vw, dt, out, n_rep):  # type: ignore[no-untyped-def]
-    for _ in range(n_rep):
-        for b in range(eta.shape[0]):
-            law(cp, cs[b], eta[b], nu[b], ua[b], ref[b], vw[b], dt, out[b])
+    # row views once per vehicle, then the sub-steps: as the closed-loop and env kernels call it
+    for b in range(eta.shape[0]):
+        c, e, v, a, r, w, o = cs[b], eta[b], nu[b], ua[b], ref[b], vw[b], out[b]
+        for _ in range(n_rep):
+            law(cp, c, e, v, a, r, w, dt, o)
 
 
 @sim_case("controller_cost")

@@ -62,8 +62,12 @@ __all__ = [
     "wrap_angle",
     "clip",
     "depth_rate",
+    "depth_rate_trig",
     "euler_rates",
+    "euler_rates_trig",
     "water_in_body",
+    "water_in_body_trig",
+    "exp_stale",
     "rate_limit",
     "integrate_heading",
     "propeller_command",
@@ -390,10 +394,26 @@ def validate_inputs(
 # --------------------------------------------------------------------------------------------
 # Small njit helpers shared by the laws
 # --------------------------------------------------------------------------------------------
+_TWO_PI = 2.0 * math.pi
+
+
 @njit(cache=True, inline="always")
 def wrap_angle(a: float) -> float:
-    """Smallest signed angle, Fossen (2021) ``ssa``: maps a [rad] to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+    """Smallest signed angle, Fossen (2021) ``ssa``: maps a [rad] to [-pi, pi).
+
+    Equal bit for bit to ``(a + pi) % (2 pi) - pi``, only cheaper. Python's (and numba's) float
+    ``x % 2pi`` is ``fmod(x, 2pi)`` (exact) shifted by 2pi when its sign differs from 2pi's: for
+    0 <= x < 2pi that is x itself, for -2pi < x < 0 it is x + 2pi. Those two cases, every angle
+    difference the laws form, are computed directly; numba's ``%`` is an out-of-line fmod call
+    that cost ~9 ns of a ~10 ns wrap, several wraps a control step. Anything else (|a| > 3pi, the
+    boundaries, NaN, inf) takes the general ``%``.
+    """
+    x = a + math.pi
+    if 0.0 <= x < _TWO_PI:
+        return x - math.pi
+    if -_TWO_PI < x < 0.0:
+        return (x + _TWO_PI) - math.pi
+    return x % _TWO_PI - math.pi
 
 
 @njit(cache=True, inline="always")
@@ -402,13 +422,36 @@ def clip(x: float, lo: float, hi: float) -> float:
     return min(max(x, lo), hi)
 
 
+# The kinematic helpers come in two forms: one taking eta (and nu), which computes the sines and
+# cosines of the attitude itself, and a ``*_trig`` form taking them precomputed. A law that needs
+# several of them computes cos/sin(phi, theta, psi) once and calls the ``*_trig`` forms (a sin or
+# cos is ~5 ns, and the S-surface law used to evaluate 13 of them per step); the eta forms call
+# the same ``*_trig`` code, so both give the same bits.
+@njit(cache=True, inline="always")
+def depth_rate_trig(
+    cphi: float, sphi: float, cth: float, sth: float, u: float, v: float, w: float
+) -> float:
+    """:func:`depth_rate` from cos/sin of roll and pitch and the body velocity (u, v, w)."""
+    return -sth * u + cth * sphi * v + cth * cphi * w
+
+
 @njit(cache=True, inline="always")
 def depth_rate(eta: np.ndarray, nu: np.ndarray) -> float:
     """Depth rate z_dot = third row of J_1(Theta) nu_1 (Fossen 2021 Eq. 2.18) [m/s]."""
     phi = eta[3]
     theta = eta[4]
-    return (-math.sin(theta) * nu[0] + math.cos(theta) * math.sin(phi) * nu[1]
-            + math.cos(theta) * math.cos(phi) * nu[2])
+    return depth_rate_trig(math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
+                           nu[0], nu[1], nu[2])
+
+
+@njit(cache=True, inline="always")
+def euler_rates_trig(
+    cphi: float, sphi: float, cth: float, q: float, r: float
+) -> tuple[float, float]:
+    """:func:`euler_rates` from cos/sin of roll, cos of pitch and the body rates q, r."""
+    theta_dot = q * cphi - r * sphi
+    psi_dot = (q * sphi + r * cphi) / max(cth, 1e-3)
+    return theta_dot, psi_dot
 
 
 @njit(cache=True, inline="always")
@@ -418,11 +461,28 @@ def euler_rates(eta: np.ndarray, nu: np.ndarray) -> tuple[float, float]:
     Rows 2 and 3 of T(Theta) (Fossen 2021 Eq. 2.29), which do not involve p; cos(theta) is
     floored at 1e-3 so psi_dot stays finite near +-90 deg pitch.
     """
-    phi, theta = eta[3], eta[4]
-    q, r = nu[4], nu[5]
-    theta_dot = q * math.cos(phi) - r * math.sin(phi)
-    psi_dot = (q * math.sin(phi) + r * math.cos(phi)) / max(math.cos(theta), 1e-3)
-    return theta_dot, psi_dot
+    phi = eta[3]
+    return euler_rates_trig(math.cos(phi), math.sin(phi), math.cos(eta[4]), nu[4], nu[5])
+
+
+@njit(cache=True, inline="always")
+def water_in_body_trig(
+    cphi: float, sphi: float, cth: float, sth: float, cpsi: float, spsi: float,
+    vn: float, ve: float, vd: float, full: bool,
+) -> tuple[float, float, float]:
+    """:func:`water_in_body` from cos/sin of the Euler angles and the NED water velocity.
+
+    With ``full`` False only ``cpsi`` and ``spsi`` are read (the others may be anything).
+    """
+    if not full:
+        return cpsi * vn + spsi * ve, -spsi * vn + cpsi * ve, 0.0
+    # columns of R = R_z(psi) R_y(theta) R_x(phi); R^T v is the row-wise dot product
+    u = cpsi * cth * vn + spsi * cth * ve - sth * vd
+    v = ((cpsi * sth * sphi - spsi * cphi) * vn + (spsi * sth * sphi + cpsi * cphi) * ve
+         + cth * sphi * vd)
+    w = ((cpsi * sth * cphi + spsi * sphi) * vn + (spsi * sth * cphi - cpsi * sphi) * ve
+         + cth * cphi * vd)
+    return u, v, w
 
 
 @njit(cache=True, inline="always")
@@ -437,16 +497,26 @@ def water_in_body(eta: np.ndarray, vw: np.ndarray, full: bool) -> tuple[float, f
     """
     cpsi, spsi = math.cos(eta[5]), math.sin(eta[5])
     if not full:
-        return cpsi * vw[0] + spsi * vw[1], -spsi * vw[0] + cpsi * vw[1], 0.0
-    cphi, sphi = math.cos(eta[3]), math.sin(eta[3])
-    cth, sth = math.cos(eta[4]), math.sin(eta[4])
-    # columns of R = R_z(psi) R_y(theta) R_x(phi); R^T v is the row-wise dot product
-    u = cpsi * cth * vw[0] + spsi * cth * vw[1] - sth * vw[2]
-    v = ((cpsi * sth * sphi - spsi * cphi) * vw[0] + (spsi * sth * sphi + cpsi * cphi) * vw[1]
-         + cth * sphi * vw[2])
-    w = ((cpsi * sth * cphi + spsi * sphi) * vw[0] + (spsi * sth * cphi - cpsi * sphi) * vw[1]
-         + cth * cphi * vw[2])
-    return u, v, w
+        return water_in_body_trig(1.0, 0.0, 1.0, 0.0, cpsi, spsi, vw[0], vw[1], vw[2], False)
+    return water_in_body_trig(math.cos(eta[3]), math.sin(eta[3]), math.cos(eta[4]),
+                              math.sin(eta[4]), cpsi, spsi, vw[0], vw[1], vw[2], True)
+
+
+@njit(cache=True, inline="always")
+def exp_stale(x: float, x_prev: float, e_prev: float) -> bool:
+    """Whether a memoised ``e_prev = exp(x_prev)`` is not ``exp(x)`` (so exp must be called).
+
+    The laws' filter constants ``exp(-dt / T)`` depend only on the sub-step and a gain, which
+    change rarely, yet an exp is ~5-20 ns of a control step. A law keeps the pair
+    ``(x, exp(x))`` in its state row and calls ``math.exp`` only when this is True, so the value it
+    uses is bit for bit ``math.exp(x)``. A zeroed row (after ``reset``) holds ``e_prev = 0``,
+    never an exp of a finite-range argument, so it is recomputed.
+
+    The law stores the new pair inside the ``if`` (not with the rest of its state at the end): a
+    branch holding nothing but the exp is "speculated" by LLVM into an unconditional exp and a
+    select, which would make the memo useless; a store cannot be speculated.
+    """
+    return not (x == x_prev and e_prev > 0.0)
 
 
 @njit(cache=True, inline="always")

@@ -39,8 +39,9 @@ from auvlab.control.base import (
     ActuatorLimits,
     LawController,
     PropellerConfig,
-    depth_rate,
-    euler_rates,
+    depth_rate_trig,
+    euler_rates_trig,
+    exp_stale,
     integrate_heading,
     propeller_command,
     wrap_angle,
@@ -90,7 +91,8 @@ class PidConfig(StrictModel):
 
 (CP_YKP, CP_YKI, CP_YKD, CP_YIM, CP_ZKP, CP_ZKI, CP_ZKD, CP_ZIM, CP_PKP, CP_PKI, CP_PKD, CP_PIM,
  CP_RMAX, CP_EPSIMAX, CP_TF, CP_THMAX, CP_DMAX, CP_NMAX, CP_NRATE, N_CP) = range(20)
-CS_INIT, CS_PSI_D, CS_IY, CS_IZ, CS_IP, CS_TH_X, CS_N, N_CS = range(8)
+# CS_X_TF / CS_E_TF memoise the reference filter's exp(-dt / T) (see base.exp_stale)
+CS_INIT, CS_PSI_D, CS_IY, CS_IZ, CS_IP, CS_TH_X, CS_N, CS_X_TF, CS_E_TF, N_CS = range(10)
 
 
 def _pack(cfg: PidConfig) -> np.ndarray:
@@ -105,54 +107,82 @@ def _pack(cfg: PidConfig) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def _pid(cp, cs, k0: int, ic: int, e: float, e_dot: float, dt: float, d_max: float) -> float:  # type: ignore[no-untyped-def]
-    """PID output [rad], clipped to +-d_max, with conditional integration (anti-windup)."""
-    kp, ki, kd, i_max = cp[k0], cp[k0 + 1], cp[k0 + 2], cp[k0 + 3]
-    u = kp * e + ki * cs[ic] + kd * e_dot
+def _pid(kp: float, ki: float, kd: float, i_max: float, integ: float, e: float, e_dot: float,
+         dt: float, d_max: float) -> tuple[float, float]:
+    """One PID loop: ``(output [rad] clipped to +-d_max, next integral)``.
+
+    Conditional integration (anti-windup): the integral ``integ`` of the error only advances
+    while the output is not saturated in the direction the error pushes, and is clamped so its
+    contribution stays within ``i_max``.
+    """
+    u = kp * e + ki * integ + kd * e_dot
     saturated = (u >= d_max and e > 0.0) or (u <= -d_max and e < 0.0)
     if not saturated and ki > 0.0:
-        cs[ic] = min(max(cs[ic] + dt * e, -i_max / ki), i_max / ki)
-    return min(max(u, -d_max), d_max)
+        integ = min(max(integ + dt * e, -i_max / ki), i_max / ki)
+    return min(max(u, -d_max), d_max), integ
 
 
-@njit(cache=True)
+# error_model="numpy" and the read-compute-write shape: see s_surface_law (same reasons; every
+# divisor here is a validated positive gain or the cos(theta) floor, so no division by zero).
+@njit(cache=True, error_model="numpy")
 def pid_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-untyped-def]
     """One control step of the PID baseline for one vehicle (same signature as every law).
 
     ``vw_meas`` is unused: the PID has no disturbance feed-forward.
     """
-    theta, psi = eta[4], eta[5]
-    d_max = cp[CP_DMAX]
-    th_max = cp[CP_THMAX]
-    if cs[CS_INIT] == 0.0:
-        cs[CS_INIT] = 1.0
-        cs[CS_PSI_D] = psi
-        cs[CS_TH_X] = min(max(ref[REF_THETA], -th_max), th_max)
-        cs[CS_N] = ua[2]
-    theta_dot, psi_dot = euler_rates(eta, nu)
-    r_max = cp[CP_RMAX]
-    r_d = min(max(ref[REF_PSI_DOT], -r_max), r_max)
+    # ---- read: gains, inputs and state into locals, before any branch ----
+    (y_kp, y_ki, y_kd, y_im, z_kp, z_ki, z_kd, z_im, p_kp, p_ki, p_kd, p_im, r_max, e_psi_max, tf,
+     th_max, d_max, n_max, n_rate) = (
+        cp[CP_YKP], cp[CP_YKI], cp[CP_YKD], cp[CP_YIM], cp[CP_ZKP], cp[CP_ZKI], cp[CP_ZKD],
+        cp[CP_ZIM], cp[CP_PKP], cp[CP_PKI], cp[CP_PKD], cp[CP_PIM], cp[CP_RMAX], cp[CP_EPSIMAX],
+        cp[CP_TF], cp[CP_THMAX], cp[CP_DMAX], cp[CP_NMAX], cp[CP_NRATE])
+    z, phi, theta, psi = eta[2], eta[3], eta[4], eta[5]
+    u, v, w, q, r = nu[0], nu[1], nu[2], nu[4], nu[5]
+    n_actual = ua[2]
+    ref_theta, ref_psi, ref_psi_dot = ref[REF_THETA], ref[REF_PSI], ref[REF_PSI_DOT]
+    ref_z, ref_z_dot, ref_n = ref[REF_Z], ref[REF_Z_DOT], ref[REF_N]
+    heading_mode = ref[REF_HEADING_MODE] > 0.5
+    depth_mode = ref[REF_DEPTH_MODE] > 0.5
+    init, psi_d, i_y, i_z = cs[CS_INIT], cs[CS_PSI_D], cs[CS_IY], cs[CS_IZ]
+    i_p, th_x, n_c = cs[CS_IP], cs[CS_TH_X], cs[CS_N]
+    x_tf, e_tf = cs[CS_X_TF], cs[CS_E_TF]
+    if init == 0.0:
+        init = 1.0
+        psi_d = psi
+        th_x = min(max(ref_theta, -th_max), th_max)
+        n_c = n_actual
+    # attitude trigonometry once (shared by the Euler rates and the depth rate)
+    cphi, sphi, cth = math.cos(phi), math.sin(phi), math.cos(theta)
+    theta_dot, psi_dot = euler_rates_trig(cphi, sphi, cth, q, r)
+    r_d = min(max(ref_psi_dot, -r_max), r_max)
     # ---- yaw ----
-    if ref[REF_HEADING_MODE] > 0.5:
-        e_psi = wrap_angle(ref[REF_PSI] - psi)
-        cs[CS_PSI_D] = ref[REF_PSI]
+    if heading_mode:
+        e_psi = wrap_angle(ref_psi - psi)
+        psi_d = ref_psi
     else:
-        e_psi, cs[CS_PSI_D] = integrate_heading(cs[CS_PSI_D], psi, r_d, cp[CP_EPSIMAX], dt)
-    uc_out[0] = _pid(cp, cs, CP_YKP, CS_IY, e_psi, r_d - psi_dot, dt, d_max)
+        e_psi, psi_d = integrate_heading(psi_d, psi, r_d, e_psi_max, dt)
+    rudder, i_y = _pid(y_kp, y_ki, y_kd, y_im, i_y, e_psi, r_d - psi_dot, dt, d_max)
     # ---- depth or pitch ----
-    if ref[REF_DEPTH_MODE] > 0.5:
-        e_z = ref[REF_Z] - eta[2]
-        uc_out[1] = _pid(cp, cs, CP_ZKP, CS_IZ, e_z, ref[REF_Z_DOT] - depth_rate(eta, nu),
+    if depth_mode:
+        z_dot = depth_rate_trig(cphi, sphi, cth, math.sin(theta), u, v, w)
+        stern, i_z = _pid(z_kp, z_ki, z_kd, z_im, i_z, ref_z - z, ref_z_dot - z_dot,
                           dt, d_max)
     else:
-        theta_d = min(max(ref[REF_THETA], -th_max), th_max)
-        tf = cp[CP_TF]
-        theta_dot_d = (theta_d - cs[CS_TH_X]) / tf
-        cs[CS_TH_X] += (theta_d - cs[CS_TH_X]) * (1.0 - math.exp(-dt / tf))
-        uc_out[1] = -_pid(cp, cs, CP_PKP, CS_IP, theta_d - theta, theta_dot_d - theta_dot, dt,
-                          d_max)
-    cs[CS_N] = propeller_command(cs[CS_N], ref[REF_N], cp[CP_NMAX], cp[CP_NRATE], dt)
-    uc_out[2] = cs[CS_N]
+        theta_d = min(max(ref_theta, -th_max), th_max)
+        theta_dot_d = (theta_d - th_x) / tf
+        x = -dt / tf
+        if exp_stale(x, x_tf, e_tf):
+            x_tf, e_tf = x, math.exp(x)
+            cs[CS_X_TF], cs[CS_E_TF] = x_tf, e_tf  # here, not at the end: see exp_stale
+        th_x += (theta_d - th_x) * (1.0 - e_tf)
+        stern, i_p = _pid(p_kp, p_ki, p_kd, p_im, i_p, theta_d - theta,
+                          theta_dot_d - theta_dot, dt, d_max)
+        stern = -stern
+    n_c = propeller_command(n_c, ref_n, n_max, n_rate, dt)
+    # ---- write: state and commands ----
+    cs[CS_INIT], cs[CS_PSI_D], cs[CS_IY], cs[CS_IZ] = init, psi_d, i_y, i_z
+    cs[CS_IP], cs[CS_TH_X], cs[CS_N] = i_p, th_x, n_c
+    uc_out[0], uc_out[1], uc_out[2] = rudder, stern, n_c
 
 
 class Pid(LawController):

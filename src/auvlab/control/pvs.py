@@ -52,6 +52,7 @@ from auvlab.control.base import (
     ActuatorLimits,
     LawController,
     PropellerConfig,
+    exp_stale,
     integrate_heading,
     propeller_command,
     wrap_angle,
@@ -107,8 +108,9 @@ class PvsConfig(StrictModel):
 
 (CP_WN, CP_ZD, CP_RMAX, CP_LAM, CP_PHIB, CP_KD, CP_KS, CP_K, CP_T, CP_WNZ, CP_KPZ, CP_TZ, CP_KPT,
  CP_KDT, CP_KIT, CP_KW, CP_EPSIMAX, CP_EZMAX, CP_DMAX, CP_NMAX, CP_NRATE, N_CP) = range(22)
+# CS_X_Z / CS_E_Z memoise the depth filter's exp(-dt wn_z) (see base.exp_stale)
 (CS_INIT, CS_PSI_D, CS_R_D, CS_A_D, CS_EINT, CS_Z_D, CS_ZINT, CS_THINT, CS_N, CS_PSI_REF,
- CS_Z_REF, N_CS) = range(12)
+ CS_Z_REF, CS_X_Z, CS_E_Z, N_CS) = range(14)
 
 
 def _pack(cfg: PvsConfig) -> np.ndarray:
@@ -122,67 +124,86 @@ def _pack(cfg: PvsConfig) -> np.ndarray:
     return cp
 
 
-@njit(cache=True)
+# error_model="numpy" and the read-compute-write shape: see s_surface_law (same reasons; every
+# divisor here is a validated positive gain, so no division by zero).
+@njit(cache=True, error_model="numpy")
 def pvs_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-untyped-def]
     """One control step of PVS's depthHeadingAutopilot for one vehicle (``vw_meas`` unused)."""
+    # ---- read: gains, inputs and state into locals, before any branch ----
+    (wn, zd, r_max, lam, phi_b, k_d, k_sigma, k_nomoto, t_nomoto, wn_z, kp_z, t_z, kp_th, kd_th,
+     ki_th, k_w, e_psi_max, ez_max, d_max, n_max, n_rate) = (
+        cp[CP_WN], cp[CP_ZD], cp[CP_RMAX], cp[CP_LAM], cp[CP_PHIB], cp[CP_KD], cp[CP_KS],
+        cp[CP_K], cp[CP_T], cp[CP_WNZ], cp[CP_KPZ], cp[CP_TZ], cp[CP_KPT], cp[CP_KDT],
+        cp[CP_KIT], cp[CP_KW], cp[CP_EPSIMAX], cp[CP_EZMAX], cp[CP_DMAX], cp[CP_NMAX],
+        cp[CP_NRATE])
     z, theta, psi = eta[2], eta[4], eta[5]
-    w, q, r = nu[2], nu[4], nu[5]
-    if cs[CS_INIT] == 0.0:
-        cs[CS_INIT] = 1.0
-        cs[CS_PSI_D] = psi
-        cs[CS_Z_D] = z
-        cs[CS_PSI_REF] = psi
-        cs[CS_Z_REF] = z
-        cs[CS_N] = ua[2]
+    u, v, w, q, r = nu[0], nu[1], nu[2], nu[4], nu[5]
+    n_actual = ua[2]
+    ref_theta, ref_psi_dot, ref_n = ref[REF_THETA], ref[REF_PSI_DOT], ref[REF_N]
+    ref_z, ref_psi = ref[REF_Z], ref[REF_PSI]
+    heading_mode = ref[REF_HEADING_MODE] > 0.5
+    depth_mode = ref[REF_DEPTH_MODE] > 0.5
+    init, psi_d, r_d, a_d = cs[CS_INIT], cs[CS_PSI_D], cs[CS_R_D], cs[CS_A_D]
+    e_int, z_d, z_int, th_int = cs[CS_EINT], cs[CS_Z_D], cs[CS_ZINT], cs[CS_THINT]
+    n_c, psi_ref_i, z_ref_i = cs[CS_N], cs[CS_PSI_REF], cs[CS_Z_REF]
+    x_z, a = cs[CS_X_Z], cs[CS_E_Z]  # last (-dt wn_z, exp(-dt wn_z))
+    if init == 0.0:
+        init = 1.0
+        psi_d = psi
+        z_d = z
+        psi_ref_i = psi
+        z_ref_i = z
+        n_c = n_actual
     # ---- reference conversion (policy references -> heading and depth) ----
-    if ref[REF_HEADING_MODE] > 0.5:
-        psi_ref = ref[REF_PSI]
+    if heading_mode:
+        psi_ref = ref_psi
     else:
-        r_cmd = min(max(ref[REF_PSI_DOT], -cp[CP_RMAX]), cp[CP_RMAX])
-        _, cs[CS_PSI_REF] = integrate_heading(cs[CS_PSI_REF], psi, r_cmd, cp[CP_EPSIMAX], dt)
-        psi_ref = cs[CS_PSI_REF]
-    if ref[REF_DEPTH_MODE] > 0.5:
-        z_ref = ref[REF_Z]
+        r_cmd = min(max(ref_psi_dot, -r_max), r_max)
+        _, psi_ref_i = integrate_heading(psi_ref_i, psi, r_cmd, e_psi_max, dt)
+        psi_ref = psi_ref_i
+    if depth_mode:
+        z_ref = ref_z
     else:
-        speed = math.sqrt(nu[0] * nu[0] + nu[1] * nu[1] + nu[2] * nu[2])
-        ez_max = cp[CP_EZMAX]
-        ez = min(max(cs[CS_Z_REF] - z, -ez_max), ez_max)
-        cs[CS_Z_REF] = z + ez - dt * speed * math.sin(ref[REF_THETA])
-        z_ref = cs[CS_Z_REF]
+        speed = math.sqrt(u * u + v * v + w * w)
+        ez = min(max(z_ref_i - z, -ez_max), ez_max)
+        z_ref_i = z + ez - dt * speed * math.sin(ref_theta)
+        z_ref = z_ref_i
     # ---- depth autopilot (successive loop closure) ----
-    a = math.exp(-dt * cp[CP_WNZ])
-    cs[CS_Z_D] = a * cs[CS_Z_D] + (1.0 - a) * z_ref
-    theta_d = cp[CP_KPZ] * ((z - cs[CS_Z_D]) + cs[CS_ZINT] / cp[CP_TZ])
+    x = -dt * wn_z
+    if exp_stale(x, x_z, a):
+        x_z, a = x, math.exp(x)
+        cs[CS_X_Z], cs[CS_E_Z] = x_z, a  # here, not at the end: see exp_stale
+    z_d = a * z_d + (1.0 - a) * z_ref
+    theta_d = kp_z * ((z - z_d) + z_int / t_z)
     e_th = wrap_angle(theta - theta_d)
-    delta_s = -cp[CP_KPT] * e_th - cp[CP_KDT] * q - cp[CP_KIT] * cs[CS_THINT] - cp[CP_KW] * w
-    cs[CS_ZINT] += dt * (z - cs[CS_Z_D])
-    cs[CS_THINT] += dt * e_th
+    delta_s = -kp_th * e_th - kd_th * q - ki_th * th_int - k_w * w
+    z_int += dt * (z - z_d)
+    th_int += dt * e_th
     # ---- heading autopilot: integral SMC + 3rd-order reference model ----
-    psi_d, r_d, a_d = cs[CS_PSI_D], cs[CS_R_D], cs[CS_A_D]
-    lam = cp[CP_LAM]
     e_x = wrap_angle(psi - psi_d)
     e_v = r - r_d
     v_r_dot = a_d - 2.0 * lam * e_v - lam * lam * e_x
-    v_r = r_d - 2.0 * lam * e_x - lam * lam * cs[CS_EINT]
-    sigma = e_v + 2.0 * lam * e_x + lam * lam * cs[CS_EINT]
-    s = sigma / cp[CP_PHIB]
+    v_r = r_d - 2.0 * lam * e_x - lam * lam * e_int
+    sigma = e_v + 2.0 * lam * e_x + lam * lam * e_int
+    s = sigma / phi_b
     sat = s if abs(s) <= 1.0 else math.copysign(1.0, s)
-    delta_r = (cp[CP_T] * v_r_dot + v_r - cp[CP_KD] * sigma - cp[CP_KS] * sat) / cp[CP_K]
-    cs[CS_EINT] += dt * e_x
-    wn, zd = cp[CP_WN], cp[CP_ZD]
+    delta_r = (t_nomoto * v_r_dot + v_r - k_d * sigma - k_sigma * sat) / k_nomoto
+    e_int += dt * e_x
     target = psi_d + wrap_angle(psi_ref - psi_d)  # turn the short way
     j_d = (wn ** 3 * (target - psi_d) - (2.0 * zd + 1.0) * wn * wn * r_d
            - (2.0 * zd + 1.0) * wn * a_d)
     psi_d += dt * r_d
     r_d += dt * a_d
     a_d += dt * j_d
-    r_d = min(max(r_d, -cp[CP_RMAX]), cp[CP_RMAX])
-    cs[CS_PSI_D], cs[CS_R_D], cs[CS_A_D] = psi_d, r_d, a_d
-    d_max = cp[CP_DMAX]
+    r_d = min(max(r_d, -r_max), r_max)
+    n_c = propeller_command(n_c, ref_n, n_max, n_rate, dt)
+    # ---- write: state and commands ----
+    cs[CS_INIT], cs[CS_PSI_D], cs[CS_R_D], cs[CS_A_D] = init, psi_d, r_d, a_d
+    cs[CS_EINT], cs[CS_Z_D], cs[CS_ZINT], cs[CS_THINT] = e_int, z_d, z_int, th_int
+    cs[CS_N], cs[CS_PSI_REF], cs[CS_Z_REF] = n_c, psi_ref_i, z_ref_i
     uc_out[0] = min(max(delta_r, -d_max), d_max)
     uc_out[1] = min(max(-delta_s, -d_max), d_max)
-    cs[CS_N] = propeller_command(cs[CS_N], ref[REF_N], cp[CP_NMAX], cp[CP_NRATE], dt)
-    uc_out[2] = cs[CS_N]
+    uc_out[2] = n_c
 
 
 class Pvs(LawController):

@@ -64,10 +64,12 @@ from auvlab.control.base import (
     NominalModel,
     PropellerConfig,
     clip,
-    euler_rates,
+    depth_rate_trig,
+    euler_rates_trig,
+    exp_stale,
     integrate_heading,
     propeller_command,
-    water_in_body,
+    water_in_body_trig,
     wrap_angle,
 )
 
@@ -136,12 +138,14 @@ class SSurfaceConfig(StrictModel):
     model: NominalModel = NominalModel()
 
 
-# packed gains
+# packed gains (CP_STHMAX = sin(theta_max), precomputed for the depth loop)
 (CP_Z1Y, CP_Z2Y, CP_ESY, CP_EDSY, CP_Z1P, CP_Z2P, CP_ESP, CP_EDSP, CP_RMAX, CP_TPSI, CP_EPSIMAX,
  CP_TF, CP_LA, CP_THMAX, CP_FF, CP_DU, CP_DMAX, CP_NMAX, CP_NRATE, CP_RHO, CP_AFIN, CP_CLR,
- CP_CLS, CP_XFIN, CP_BG, CP_NR, CP_NRR, CP_UMIN, CP_CFULL, CP_TADCP, CP_NRU, N_CP) = range(32)
-# state
-CS_INIT, CS_PSI_D, CS_TH_X, CS_N, CS_VN, CS_VE, CS_VD, N_CS = range(8)
+ CP_CLS, CP_XFIN, CP_BG, CP_NR, CP_NRR, CP_UMIN, CP_CFULL, CP_TADCP, CP_NRU, CP_STHMAX,
+ N_CP) = range(33)
+# state; CS_X_* / CS_E_* memoise the filters' exp(-dt / T) (see base.exp_stale)
+(CS_INIT, CS_PSI_D, CS_TH_X, CS_N, CS_VN, CS_VE, CS_VD, CS_X_ADCP, CS_E_ADCP, CS_X_TF, CS_E_TF,
+ N_CS) = range(12)
 
 
 def _pack(cfg: SSurfaceConfig) -> np.ndarray:
@@ -161,6 +165,7 @@ def _pack(cfg: SSurfaceConfig) -> np.ndarray:
     cp[CP_CFULL] = float(m.current_frame == "full")
     cp[CP_TADCP] = cfg.adcp_time_constant
     cp[CP_NRU] = m.yaw_damping_per_speed
+    cp[CP_STHMAX] = math.sin(cfg.theta_max)  # libm's sin, as math.sin in the law
     return cp
 
 
@@ -170,13 +175,26 @@ def s_surface(zeta1: float, zeta2: float, e: float, e_dot: float) -> float:
     return math.tanh(0.5 * (zeta1 * e + zeta2 * e_dot))
 
 
-@njit(cache=True)
+# Why the laws look the way they do (the same in pid_law and pvs_law), for speed - a law runs
+# every vehicle sub-step, next to the vehicle dynamics, and must cost well under it:
+#
+# * read-compute-write: every gain, input and state value is read into a local before the first
+#   branch, and the state and commands are written once at the end. An array read inside a
+#   branch, or reads and writes interleaved across branches, made numba keep its reference counts
+#   on the argument arrays (~a dozen lock-prefixed atomic increments and decrements per call, each
+#   a pipeline barrier, >40% of the law's time); in this shape numba prunes them all.
+# * error_model="numpy": a float division by zero gives inf instead of raising. Every divisor is
+#   a validated positive gain, a floored speed or the cos(theta) floor, so no result changes; it
+#   removes the zero checks and their raise paths, which also kept reference counts alive.
+# * the attitude's sines and cosines are computed once and passed to the ``*_trig`` helpers.
+@njit(cache=True, error_model="numpy")
 def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-untyped-def]
     """One control step of the S-surface controller for one vehicle (paper Eq. (8)).
 
     Args:
         cp: packed gains (``CP_*``).
-        cs: (N_CS,) state row, mutated: [initialised, psi_d rad, reference-filter state rad, rpm].
+        cs: (N_CS,) state row, mutated: [initialised, psi_d rad, reference-filter state rad, rpm,
+            filtered ADCP current NED m/s].
         eta: (6,) pose [m, rad]; nu: (6,) velocity over ground [m/s, rad/s].
         ua: (3,) actual actuators [rad, rad, rpm].
         ref: (N_REF,) reference (see :mod:`auvlab.control.base`).
@@ -184,74 +202,99 @@ def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignor
         dt: control step [s].
         uc_out: (3,) output, commanded [rudder rad, stern plane rad, rpm].
     """
-    phi, theta, psi = eta[3], eta[4], eta[5]
+    # ---- read: gains, inputs and state into locals, before any branch ----
+    (z1y, z2y, esy, edsy, z1p, z2p, esp, edsp, r_max, t_psi, e_psi_max, tf, la, th_max, ff, du,
+     d_max, n_max, n_rate, rho, a_fin, cl_r, cl_s, x_fin, bg, n_r, n_rr, u_min, c_full, t_adcp,
+     n_ru, s_max) = (cp[CP_Z1Y], cp[CP_Z2Y], cp[CP_ESY], cp[CP_EDSY], cp[CP_Z1P], cp[CP_Z2P],
+              cp[CP_ESP], cp[CP_EDSP], cp[CP_RMAX], cp[CP_TPSI], cp[CP_EPSIMAX], cp[CP_TF],
+              cp[CP_LA], cp[CP_THMAX], cp[CP_FF], cp[CP_DU], cp[CP_DMAX], cp[CP_NMAX],
+              cp[CP_NRATE], cp[CP_RHO], cp[CP_AFIN], cp[CP_CLR], cp[CP_CLS], cp[CP_XFIN],
+              cp[CP_BG], cp[CP_NR], cp[CP_NRR], cp[CP_UMIN], cp[CP_CFULL], cp[CP_TADCP],
+              cp[CP_NRU], cp[CP_STHMAX])
+    z, phi, theta, psi = eta[2], eta[3], eta[4], eta[5]
+    u, v, w, q, r = nu[0], nu[1], nu[2], nu[4], nu[5]
+    n_actual = ua[2]
+    ref_theta, ref_psi_dot, ref_n = ref[REF_THETA], ref[REF_PSI_DOT], ref[REF_N]
+    ref_z, ref_psi, ref_z_dot = ref[REF_Z], ref[REF_PSI], ref[REF_Z_DOT]
     depth_mode = ref[REF_DEPTH_MODE] > 0.5
     heading_mode = ref[REF_HEADING_MODE] > 0.5
-    th_max = cp[CP_THMAX]
-    if cs[CS_INIT] == 0.0:
-        cs[CS_INIT] = 1.0
-        cs[CS_PSI_D] = psi
-        cs[CS_TH_X] = theta if depth_mode else clip(ref[REF_THETA], -th_max, th_max)
-        cs[CS_N] = ua[2]
-        cs[CS_VN], cs[CS_VE], cs[CS_VD] = vw_meas[0], vw_meas[1], vw_meas[2]
+    vw_n, vw_e, vw_d = vw_meas[0], vw_meas[1], vw_meas[2]
+    init, psi_d, th_x, n_c = cs[CS_INIT], cs[CS_PSI_D], cs[CS_TH_X], cs[CS_N]
+    vn, ve, vd = cs[CS_VN], cs[CS_VE], cs[CS_VD]
+    x_adcp, e_adcp, x_tf, e_tf = cs[CS_X_ADCP], cs[CS_E_ADCP], cs[CS_X_TF], cs[CS_E_TF]
+    if init == 0.0:
+        init = 1.0
+        psi_d = psi
+        th_x = theta if depth_mode else clip(ref_theta, -th_max, th_max)
+        n_c = n_actual
+        vn, ve, vd = vw_n, vw_e, vw_d
+    # attitude trigonometry once (current rotation, Euler rates, depth rate of the current)
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    cth, sth = math.cos(theta), math.sin(theta)
     # current in body axes (Fossen 2021 Eq. 10.7), only if Delta-u may use the ADCP; the ADCP
     # reading is low-pass filtered first (exact first-order discretisation)
     uc = vc = wc = 0.0
-    if cp[CP_DU] > 0.5:
-        a = 1.0 - math.exp(-dt / cp[CP_TADCP])
-        cs[CS_VN] += a * (vw_meas[0] - cs[CS_VN])
-        cs[CS_VE] += a * (vw_meas[1] - cs[CS_VE])
-        cs[CS_VD] += a * (vw_meas[2] - cs[CS_VD])
-        uc, vc, wc = water_in_body(eta, cs[CS_VN:CS_VD + 1], cp[CP_CFULL] > 0.5)
-    ur, vr, wr = nu[0] - uc, nu[1] - vc, nu[2] - wc
-    umin2 = cp[CP_UMIN] * cp[CP_UMIN]
-    q_h = 0.5 * cp[CP_RHO] * max(ur * ur + vr * vr, umin2) * cp[CP_AFIN] * cp[CP_XFIN]
-    q_v = 0.5 * cp[CP_RHO] * max(ur * ur + wr * wr, umin2) * cp[CP_AFIN] * cp[CP_XFIN]
-    d_max = cp[CP_DMAX]
-    cth = math.cos(theta)
-    theta_dot, psi_dot = euler_rates(eta, nu)
+    if du > 0.5:
+        x = -dt / t_adcp
+        if exp_stale(x, x_adcp, e_adcp):
+            x_adcp, e_adcp = x, math.exp(x)
+            cs[CS_X_ADCP], cs[CS_E_ADCP] = x_adcp, e_adcp  # here, not at the end: exp_stale
+        a = 1.0 - e_adcp
+        vn += a * (vw_n - vn)
+        ve += a * (vw_e - ve)
+        vd += a * (vw_d - vd)
+        uc, vc, wc = water_in_body_trig(cphi, sphi, cth, sth, math.cos(psi), math.sin(psi),
+                                        vn, ve, vd, c_full > 0.5)
+    ur, vr, wr = u - uc, v - vc, w - wc
+    umin2 = u_min * u_min
+    uh2 = ur * ur + vr * vr  # horizontal relative speed squared (reused by u_h and U_r)
+    q_h = 0.5 * rho * max(uh2, umin2) * a_fin * x_fin
+    q_v = 0.5 * rho * max(ur * ur + wr * wr, umin2) * a_fin * x_fin
+    theta_dot, psi_dot = euler_rates_trig(cphi, sphi, cth, q, r)
 
     # ---- yaw channel: heading reference psi_d integrated from the rate reference ----
-    r_max = cp[CP_RMAX]
     if heading_mode:
-        r_d = clip(ref[REF_PSI_DOT] + wrap_angle(ref[REF_PSI] - cs[CS_PSI_D]) / cp[CP_TPSI],
-                   -r_max, r_max)
+        r_d = clip(ref_psi_dot + wrap_angle(ref_psi - psi_d) / t_psi, -r_max, r_max)
     else:
-        r_d = clip(ref[REF_PSI_DOT], -r_max, r_max)
-    e_psi, psi_d_next = integrate_heading(cs[CS_PSI_D], psi, r_d, cp[CP_EPSIMAX], dt)
-    u_yaw = s_surface(cp[CP_Z1Y], cp[CP_Z2Y], e_psi / cp[CP_ESY], (r_d - psi_dot) / cp[CP_EDSY])
-    if cp[CP_FF] > 0.5:
-        u_h = math.sqrt(max(ur * ur + vr * vr, umin2))
-        n_need = (cp[CP_NR] + cp[CP_NRU] * u_h) * r_d + cp[CP_NRR] * r_d * abs(r_d)
-        u_yaw += n_need / (q_h * cp[CP_CLR]) / d_max
-    uc_out[0] = d_max * clip(u_yaw, -1.0, 1.0)
-    cs[CS_PSI_D] = psi_d_next
+        r_d = clip(ref_psi_dot, -r_max, r_max)
+    e_psi, psi_d = integrate_heading(psi_d, psi, r_d, e_psi_max, dt)
+    u_yaw = s_surface(z1y, z2y, e_psi / esy, (r_d - psi_dot) / edsy)
+    if ff > 0.5:
+        u_h = math.sqrt(max(uh2, umin2))
+        n_need = (n_r + n_ru * u_h) * r_d + n_rr * r_d * abs(r_d)
+        u_yaw += n_need / (q_h * cl_r) / d_max
+    rudder = d_max * clip(u_yaw, -1.0, 1.0)
 
     # ---- pitch channel (depth outer loop in depth mode) ----
     if depth_mode:
-        u_r = math.sqrt(max(ur * ur + vr * vr + wr * wr, umin2))
-        e_z = ref[REF_Z] - eta[2]
-        s_gamma = ref[REF_Z_DOT] / u_r + e_z / math.sqrt(e_z * e_z + cp[CP_LA] * cp[CP_LA])
+        u_r = math.sqrt(max(uh2 + wr * wr, umin2))
+        e_z = ref_z - z
+        s_gamma = ref_z_dot / u_r + e_z / math.sqrt(e_z * e_z + la * la)
         # depth rate the current adds: z row of J_1(Theta) nu_c (Fossen 2021 Eq. 2.18)
-        zdot_c = -math.sin(theta) * uc + cth * math.sin(phi) * vc + cth * math.cos(phi) * wc
-        s_max = math.sin(th_max)
+        zdot_c = depth_rate_trig(cphi, sphi, cth, sth, uc, vc, wc)
         theta_d = -math.asin(clip(s_gamma - zdot_c / u_r, -s_max, s_max))
     else:
-        theta_d = clip(ref[REF_THETA], -th_max, th_max)
-    tf = cp[CP_TF]
-    theta_dot_d = (theta_d - cs[CS_TH_X]) / tf
-    u_pitch = s_surface(cp[CP_Z1P], cp[CP_Z2P], (theta_d - theta) / cp[CP_ESP],
-                        (theta_dot_d - theta_dot) / cp[CP_EDSP])
-    if cp[CP_FF] > 0.5:
-        u_pitch += cp[CP_BG] * math.sin(theta_d) / (q_v * cp[CP_CLS]) / d_max
+        theta_d = clip(ref_theta, -th_max, th_max)
+    theta_dot_d = (theta_d - th_x) / tf
+    u_pitch = s_surface(z1p, z2p, (theta_d - theta) / esp, (theta_dot_d - theta_dot) / edsp)
+    if ff > 0.5:
+        u_pitch += bg * math.sin(theta_d) / (q_v * cl_s) / d_max
     # positive stern plane gives a nose-down moment: a nose-up demand is a negative deflection
-    uc_out[1] = -d_max * clip(u_pitch, -1.0, 1.0)
+    stern = -d_max * clip(u_pitch, -1.0, 1.0)
     # exact discretisation of x_dot = (theta_d - x) / tf (stable for any dt)
-    cs[CS_TH_X] += (theta_d - cs[CS_TH_X]) * (1.0 - math.exp(-dt / tf))
+    x = -dt / tf
+    if exp_stale(x, x_tf, e_tf):
+        x_tf, e_tf = x, math.exp(x)
+        cs[CS_X_TF], cs[CS_E_TF] = x_tf, e_tf  # here, not at the end: see exp_stale
+    th_x += (theta_d - th_x) * (1.0 - e_tf)
 
     # ---- propeller: rpm reference through a rate limit ----
-    cs[CS_N] = propeller_command(cs[CS_N], ref[REF_N], cp[CP_NMAX], cp[CP_NRATE], dt)
-    uc_out[2] = cs[CS_N]
+    n_c = propeller_command(n_c, ref_n, n_max, n_rate, dt)
+
+    # ---- write: state and commands ----
+    cs[CS_INIT], cs[CS_PSI_D], cs[CS_TH_X], cs[CS_N] = init, psi_d, th_x, n_c
+    cs[CS_VN], cs[CS_VE], cs[CS_VD] = vn, ve, vd
+    uc_out[0], uc_out[1], uc_out[2] = rudder, stern, n_c
 
 
 class SSurface(LawController):
