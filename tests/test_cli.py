@@ -56,3 +56,18 @@ def test_tune_unknown_advisor_exits_2(tmp_path) -> None:
     assert res.returncode == 2
     assert "tune.advisor" in res.stderr
     assert not (tmp_path / "t").exists()
+
+
+def test_policies_lists_every_shipped_policy_from_its_manifest() -> None:
+    import json
+
+    from auvlab.rl.zoo import read_manifest
+
+    res = run("policies", "--json")
+    assert res.returncode == 0, res.stderr
+    rows = json.loads(res.stdout)
+    entries = read_manifest().policies
+    assert [r["name"] for r in rows] == [e.name for e in entries]
+    for r, e in zip(rows, entries, strict=True):
+        if "ssn" in e.mean:
+            assert r["ssn"].startswith(f"{e.mean['ssn']:.1f} ± ")

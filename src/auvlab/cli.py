@@ -202,15 +202,39 @@ def evaluate_cmd(
 @cli_errors
 def train_shipped_cmd(
     names: Annotated[list[str] | None, typer.Argument(help="Policy names (default: all)")] = None,
-    out: Annotated[Path, typer.Option(help="Manifest folder")] = Path("src/auvlab/data/policies"),
+    out: Annotated[Path | None, typer.Option(
+        help="Manifest folder (default: the package's data/policies)")] = None,
     steps: Annotated[int | None, typer.Option(help="Override each budget")] = None,
     seed: Annotated[int, typer.Option(help="Training seed")] = 0,
 ) -> None:
     """Retrain the shipped policies and rewrite their manifest with the measured scores."""
-    from auvlab.rl.zoo import SHIPPED, train_shipped
+    from auvlab.rl.zoo import SHIPPED, default_manifest_path, train_shipped
 
-    m = train_shipped(names or list(SHIPPED), out, steps=steps, seed=seed)
+    folder = out if out is not None else default_manifest_path().parent
+    m = train_shipped(names or list(SHIPPED), folder, steps=steps, seed=seed)
     typer.echo(json.dumps([{"name": e.name, **e.mean} for e in m.policies], indent=2))
+
+
+@app.command("policies")
+@cli_errors
+def policies_cmd(
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list of records.")] = False,
+) -> None:
+    """The shipped policies: how each was trained and what it scores (its manifest entry)."""
+    from auvlab.rl.zoo import read_manifest
+
+    rows = []
+    for e in read_manifest().policies:
+        row: dict[str, Any] = {"name": e.name, "steps": e.steps, "seed": e.seed,
+                               "train_min": None if e.wall_s is None else e.wall_s / 60.0,
+                               "episodes": e.eval_episodes}
+        for k in ("ssn", "ec", "dt"):
+            if k in e.mean:
+                row[k] = f"{e.mean[k]:.1f} ± {e.std.get(k, 0.0):.1f}"
+        if "ssn" not in e.mean:
+            row["return"] = f"{e.mean.get('return', float('nan')):.1f}"
+        rows.append(row)
+    _emit(rows, as_json, "auvlab policies (src/auvlab/data/policies/manifest.json)")
 
 
 @bench_app.command("train")
@@ -219,7 +243,8 @@ def bench_train_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list of records.")] = False,
     quick: Annotated[bool, typer.Option(help="Short windows, no time-to-SSN run.")] = False,
 ) -> None:
-    """TD3 updates/s and samples/s (one thread), and wall time to reach SSN 10 (ES)."""
+    """TD3 updates/s and samples/s (one thread), and wall time to reach SSN 10 (ES) for the
+    shipped recipe and for plain TD3 (up to 30 min each)."""
     from auvlab.rl.bench import bench_train
 
     _emit(bench_train(quick=quick), as_json, "auvlab bench train")

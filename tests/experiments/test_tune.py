@@ -12,7 +12,12 @@ import pytest
 from auvlab.control.s_surface import SSurfaceConfig
 from auvlab.errors import AuvlabError, ConfigError
 from auvlab.experiments import tune
-from auvlab.experiments.tune import UNDER_REGULATED, build_space, run_tune
+from auvlab.experiments.tune import (
+    UNDER_REGULATED,
+    build_space,
+    demonstrated_train_config,
+    run_tune,
+)
 from auvlab.rl.config import TrainConfig
 from auvlab.tuning.config import TuneConfig
 from auvlab.tuning.transcript import read_jsonl
@@ -111,8 +116,8 @@ def test_kill_then_resume_redoes_nothing(tmp_path: Path, monkeypatch: pytest.Mon
 @pytest.mark.slow
 def test_heuristic_from_under_regulated_yaw_improves_and_stops(tmp_path: Path) -> None:
     """The issue's requirement on the real task (about 10 min on 2 cores)."""
-    train = TrainConfig(n_auvs=2, episode_s=300.0, profile="fast",
-                        hyperparams={"learning_starts": 1000, "updates_per_step": 0.25})
+    train = demonstrated_train_config(6000, n_auvs=2, episode_s=300.0,
+                                      hyperparams={"updates_per_step": 0.25})
     cfg = TuneConfig(iterations=5, ideal_iterations=1, train_steps=6000, patience=3)
     res = run_tune("data-collection", "es", "heuristic", tmp_path, config=cfg,
                    train_config=train, initial=UNDER_REGULATED, eval_episodes=4,

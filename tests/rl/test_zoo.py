@@ -6,9 +6,11 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from auvlab.errors import ConfigError
+from auvlab.rl.agents import load_learners
 from auvlab.rl.config import TrainConfig
 from auvlab.rl.evaluate import evaluate
 from auvlab.rl.train import train
@@ -77,3 +79,46 @@ def test_shipped_names_parse() -> None:
         assert f"{cfg.task}-{cfg.controller}-{cfg.sea}" == name
     with pytest.raises(ConfigError):
         shipped_config("swimming-fast")
+
+
+def test_actor_only_archive_acts_like_the_full_one(tmp_path: Path) -> None:
+    from auvlab.rl.agents import save_actors
+
+    cfg = TrainConfig(task="data-collection", controller="ideal", sea="calm", n_auvs=2,
+                      steps=64, seed=0, n_envs=2, episode_s=20.0, profile="fast",
+                      hyperparams={"learning_starts": 32})
+    r = train(cfg, tmp_path / "run")
+    full = load_learners(r.final_model)
+    small = load_learners(save_actors(full, tmp_path / "actors.zip"))
+    obs = np.random.default_rng(0).uniform(-1, 1, (3, 2, full.models[0].observation_space.shape[0]))
+    np.testing.assert_array_equal(small.act(obs.astype(np.float32)),
+                                  full.act(obs.astype(np.float32)))
+    assert (tmp_path / "actors.zip").stat().st_size < r.final_model.stat().st_size / 4
+
+
+SHIPPED_UNDER_TEST = "data-collection-s-surface-es"
+
+
+def test_real_shipped_policy_scores_within_its_manifest_range() -> None:
+    """The packaged policy loads by name and replays its manifest's short evaluation."""
+    entry = {e.name: e for e in read_manifest().policies}.get(SHIPPED_UNDER_TEST)
+    assert entry is not None, "run `auvlab train-shipped` to produce the shipped policies"
+    assert entry.quick is not None
+    q = entry.quick
+    doc = evaluate(SHIPPED_UNDER_TEST, episodes=q.episodes, seed=q.seed,
+                   env_overrides={"episode_s": q.episode_s})
+    for k in ("ssn", "ec", "dt"):
+        lo, hi = q.score_range[k]
+        for e in doc["episodes"]:
+            assert lo - 1e-6 <= e[k] <= hi + 1e-6, (k, e[k], (lo, hi))
+    assert entry.mean["ssn"] >= 0.0 and entry.file_bytes is not None
+
+
+def test_shipped_files_stay_small() -> None:
+    from auvlab.rl.zoo import default_manifest_path
+
+    folder = default_manifest_path().parent
+    total = sum(p.stat().st_size for p in folder.iterdir() if p.is_file())
+    assert total < 4_000_000, total
+    for e in read_manifest().policies:
+        assert (folder / e.file).is_file(), e.file

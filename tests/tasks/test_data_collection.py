@@ -290,3 +290,19 @@ def test_task_features() -> None:
     assert f.shape == (1, 2, 3) and f.min() >= -1 and f.max() <= 1
     assert f[0, 0, 1] == 1.0 and f[0, 1, 1] == -1.0  # AUV 0 hovers
     assert f[0, 0, 0] == pytest.approx(2 * new.nodes.buffers[0, 0] / 5000 - 1)
+
+
+def test_border_term_is_bounded_outside_the_area() -> None:
+    state = hand_state(CFG)
+    new, ev = dc.step(CFG, state, np.random.default_rng(0), np.full((1, 2, 3), 100.0))
+    # inside the margin: linear; at the border: -margin; outside (any distance): -margin - 1
+    xs = [20.0, 5.0, 0.0, -1.0, -50.0, -5000.0]
+    got = []
+    for x in xs:
+        p = np.array([[[x, 100.0, 30.0], [100.0, 100.0, 30.0]]])
+        t = dc.reward_terms(CFG, new, ev, p, np.full((1, 2), SEABED), np.zeros((1, 2)), p)
+        got.append(t["border"][0, 0])
+    np.testing.assert_allclose(got, [0.0, -10.0, -15.0, -16.0, -16.0, -16.0])
+    corner = np.array([[[-900.0, 900.0, 30.0], [100.0, 100.0, 30.0]]])
+    t = dc.reward_terms(CFG, new, ev, corner, np.full((1, 2), SEABED), np.zeros((1, 2)), corner)
+    assert t["border"][0, 0] == -(2 * CFG.border_margin_m + 1)

@@ -270,6 +270,11 @@ class BatchedCore:
         """Seabed depth [m] at (..., 2) points."""
         return self.bathy.depth_at(xy)
 
+    def goals(self) -> F64:
+        """(n_envs, n_auvs or 1, 3) each AUV's current goal, NED [m]: its target node (data
+        collection) or the tracked target (target tracking, one row broadcast over AUVs)."""
+        return self._goal(np.arange(self.n_envs))
+
     # ------------------------------------------------------------------ reset
     def reset(self, rows: Any, rngs: list[np.random.Generator]) -> NDArray[np.float32]:
         """Start new episodes in environments ``rows`` with the given generators.

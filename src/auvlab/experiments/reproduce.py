@@ -416,13 +416,14 @@ def default_tuner(run_dir: Path, budget: Budget, seed: int) -> Path:
 
     Runs :func:`auvlab.experiments.tune.run_tune` from Fig. 3's under-regulated yaw start
     (``UNDER_REGULATED``, ζ = (0.1, 1)) with the budget's iteration counts, training steps per
-    iteration (``fast`` TD3 profile), episode length, evaluation episodes and tracking length.
+    iteration, episode length, evaluation episodes and tracking length; training follows the
+    shipped policies' recipe scaled to the budget (:func:`~auvlab.experiments.tune.
+    demonstrated_train_config`), so that SSN means something at a tuning budget.
     """
-    from auvlab.experiments.tune import UNDER_REGULATED, run_tune
-    from auvlab.rl.config import TrainConfig
+    from auvlab.experiments.tune import UNDER_REGULATED, demonstrated_train_config, run_tune
     from auvlab.tuning.config import TuneConfig
 
-    train_kw: dict[str, Any] = {"profile": "fast"}
+    train_kw: dict[str, Any] = {}
     if budget.tune_episode_s is not None:
         train_kw["episode_s"] = budget.tune_episode_s
     result = run_tune(
@@ -430,7 +431,8 @@ def default_tuner(run_dir: Path, budget: Budget, seed: int) -> Path:
         config=TuneConfig(advisor="heuristic", iterations=budget.tune_iterations,
                           ideal_iterations=budget.tune_ideal_iterations,
                           train_steps=budget.tune_train_steps, seed=seed),
-        train_config=TrainConfig(**train_kw), initial=UNDER_REGULATED,
+        train_config=demonstrated_train_config(budget.tune_train_steps, **train_kw),
+        initial=UNDER_REGULATED,
         eval_episodes=max(1, min(2, budget.episodes)),
         track_duration_s=min(budget.tracking_s, 200.0),
     )

@@ -77,6 +77,7 @@ __all__ = [
     "REWARD_WEIGHT_MODELS",
     "UNDER_REGULATED",
     "GainField",
+    "demonstrated_train_config",
     "build_space",
     "env_facts",
     "gains_to_config",
@@ -88,6 +89,22 @@ __all__ = [
 
 UNDER_REGULATED: dict[str, float] = {"yaw.zeta1": 0.1, "yaw.zeta2": 1.0}
 """Paper Fig. 3's under-regulated yaw start, ζ = (0.1, 1)."""
+
+
+def demonstrated_train_config(train_steps: int, **fields: Any) -> TrainConfig:
+    """Training settings for a tuning run: the shipped policies' recipe, scaled to its budget.
+
+    The ``demo`` TD3 profile with the scripted-guidance warm-up (:mod:`auvlab.rl.scripted`)
+    over the first half of iteration 0 (``learning_starts = train_steps // 2``), 1000
+    behaviour-cloning and 1000 critic pre-training steps, then TD3+BC. Later iterations
+    continue that policy. Why: with plain TD3 a policy trained for a tuning budget (thousands
+    of steps) serves no nodes, so SSN, the task metric the loop must improve, stays at 0 and
+    only the tracking metrics can move (measured: the heuristic run at 6000 steps per
+    iteration). ``fields``: further :class:`~auvlab.rl.config.TrainConfig` fields.
+    """
+    hp = {"learning_starts": max(1, train_steps // 2), "bc_steps": 1000,
+          "critic_pretrain_steps": 1000, **fields.pop("hyperparams", {})}
+    return TrainConfig(profile="demo", warmup="scripted", hyperparams=hp, **fields)
 
 #: series of ``progress.csv`` that are bookkeeping, not performance.
 _SKIP_SERIES = ("step", "episode", "wall_s")

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import io
 import json
+import pickle
 import zipfile
 from pathlib import Path
 from typing import Any, Literal
@@ -35,7 +36,7 @@ from auvlab.errors import DataFileError
 from auvlab.rl.buffers import SeededReplayBuffer
 from auvlab.rl.config import TD3Hyperparams
 
-__all__ = ["Learners", "load_learners", "POLICY_FORMAT"]
+__all__ = ["Learners", "TD3BC", "load_learners", "save_actors", "POLICY_FORMAT"]
 
 POLICY_FORMAT = "auvlab.TD3Policy/1"
 """Value of ``policy.json["format"]`` inside every saved policy archive."""
@@ -57,8 +58,79 @@ class _SpacesEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         raise NotImplementedError("auvlab.rl drives the environments itself")
 
 
+def _critic_loss(m: TD3, d: Any) -> th.Tensor:
+    """TD3's critic loss on a replay sample ``d``: target policy smoothing (clipped Gaussian
+    noise on the target actor's action) and the clipped double-Q target, as SB3's
+    ``TD3.train``; the sum of both critics' mean squared errors."""
+    import torch.nn.functional as F
+
+    with th.no_grad():
+        noise = d.actions.clone().normal_(0, m.target_policy_noise)
+        noise = noise.clamp(-m.target_noise_clip, m.target_noise_clip)
+        a2 = (m.actor_target(d.next_observations) + noise).clamp(-1, 1)
+        q2, _ = th.min(th.cat(m.critic_target(d.next_observations, a2), dim=1), dim=1,
+                       keepdim=True)
+        y = d.rewards + (1 - d.dones) * m.gamma * q2
+    loss = sum(F.mse_loss(q, y) for q in m.critic(d.observations, d.actions))
+    assert isinstance(loss, th.Tensor)
+    return loss
+
+
+class TD3BC(TD3):
+    """SB3 TD3 with the TD3+BC actor loss of Fujimoto & Gu (2021) when ``bc_alpha > 0``.
+
+    Actor loss ``−λ · Q1(s, π(s)) + ‖π(s) − a‖²`` with ``λ = bc_alpha / mean|Q1|`` over the
+    minibatch (their normalisation; they use α = 2.5), ``a`` the stored action. It keeps the
+    actor near the replay data, which the scripted warm-up (:mod:`auvlab.rl.scripted`) fills
+    with demonstrations: plain TD3 on such narrow data follows the critics' extrapolation
+    errors and, measured here, loses a cloned policy within ten updates. With
+    ``bc_alpha == 0`` this is SB3's ``TD3.train`` unchanged. The critic update, target
+    smoothing, delay and Polyak averaging are SB3's (same order as ``TD3.train``).
+    """
+
+    bc_alpha: float = 0.0
+
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        if not self.bc_alpha:
+            super().train(gradient_steps, batch_size)
+            return
+        import torch.nn.functional as F
+        from stable_baselines3.common.utils import polyak_update
+
+        self.policy.set_training_mode(True)
+        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+        actor_losses, critic_losses = [], []
+        for _ in range(gradient_steps):
+            self._n_updates += 1
+            d = self.replay_buffer.sample(batch_size)  # type: ignore[union-attr]
+            critic_loss = _critic_loss(self, d)
+            critic_losses.append(critic_loss.item())
+            self.critic.optimizer.zero_grad()
+            critic_loss.backward()
+            self.critic.optimizer.step()
+            if self._n_updates % self.policy_delay == 0:
+                pi = self.actor(d.observations)
+                q = self.critic.q1_forward(d.observations, pi)
+                lam = self.bc_alpha / q.abs().mean().detach().clamp_min(1e-6)
+                actor_loss = -lam * q.mean() + F.mse_loss(pi, d.actions)
+                actor_losses.append(actor_loss.item())
+                self.actor.optimizer.zero_grad()
+                actor_loss.backward()
+                self.actor.optimizer.step()
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+                polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target,
+                              1.0)
+                polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target,
+                              1.0)
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        if actor_losses:
+            self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
+        self.logger.record("train/critic_loss", float(np.mean(critic_losses)))
+
+
 def _td3(obs_space: spaces.Box, act_space: spaces.Box, hp: TD3Hyperparams, seed: int) -> TD3:
-    model = TD3(
+    model = TD3BC(
         "MlpPolicy",
         _SpacesEnv(obs_space, act_space),
         learning_rate=hp.learning_rate,
@@ -77,6 +149,7 @@ def _td3(obs_space: spaces.Box, act_space: spaces.Box, hp: TD3Hyperparams, seed:
         device="cpu",
         verbose=0,
     )
+    model.bc_alpha = float(hp.bc_alpha)
     model.set_logger(Logger(folder=None, output_formats=[]))
     return model
 
@@ -156,6 +229,48 @@ class Learners:
             m.logger.dump(0)
         return out
 
+    def pretrain(self, bc_steps: int, critic_steps: int, batch_size: int) -> dict[str, float]:
+        """Pre-train on the warm-up buffer(s) before the first TD3 update.
+
+        First ``bc_steps`` behaviour-cloning steps of each actor (mean squared error to the
+        stored actions, the actor's own Adam), its target copied from it; then
+        ``critic_steps`` TD3 critic updates (smoothed target, clipped double-Q, Polyak) with
+        the actor held fixed: policy evaluation of the cloned actor, so the first actor
+        updates follow a critic that has seen the demonstrations instead of a random one.
+        Meant for a scripted warm-up (:mod:`auvlab.rl.scripted`); it draws batches from the
+        buffers' own generators and noise from torch's (both checkpointed).
+
+        Returns:
+            Final losses by name (``learner_<i>/bc_loss``, ``learner_<i>/critic_pre_loss``).
+        """
+        import torch.nn.functional as F
+        from stable_baselines3.common.utils import polyak_update
+
+        out: dict[str, float] = {}
+        for i, m in enumerate(self.models):
+            m.policy.set_training_mode(True)
+            buf = m.replay_buffer
+            assert buf is not None
+            for _ in range(bc_steps):
+                d = buf.sample(batch_size)
+                loss = F.mse_loss(m.actor(d.observations), d.actions)
+                m.actor.optimizer.zero_grad()
+                loss.backward()
+                m.actor.optimizer.step()
+                out[f"learner_{i}/bc_loss"] = float(loss.detach())
+            if bc_steps:
+                m.actor_target.load_state_dict(m.actor.state_dict())
+            for _ in range(critic_steps):
+                loss = _critic_loss(m, buf.sample(batch_size))
+                m.critic.optimizer.zero_grad()
+                loss.backward()
+                m.critic.optimizer.step()
+                polyak_update(m.critic.parameters(), m.critic_target.parameters(), m.tau)
+                polyak_update(m.critic_batch_norm_stats, m.critic_batch_norm_stats_target, 1.0)
+                out[f"learner_{i}/critic_pre_loss"] = float(loss.detach())
+            m.policy.set_training_mode(False)
+        return out
+
     @property
     def n_updates(self) -> int:
         """Gradient updates done by learner 0 (all learners do the same number)."""
@@ -179,6 +294,50 @@ class Learners:
         return p
 
 
+def save_actors(learners: Learners, path: str | Path) -> Path:
+    """Write an evaluation-only archive: each learner's actor weights, nothing else.
+
+    The same outer format as :meth:`Learners.save` (``policy.json`` with ``"actor_only":
+    true``, the observation and action sizes and the actor's layers) with ``actor_<i>.pt``
+    (a torch ``state_dict``) instead of the full SB3 archive, whose critics, target networks
+    and optimiser states are about 6× the actor and which evaluation never reads (shipped
+    policies: ~0.14 MB per learner instead of 0.65). :func:`load_learners` reads it back with
+    untrained critics, so it can act and be evaluated but not be trained further.
+    """
+    p = Path(path)
+    m0 = learners.models[0]
+    obs_dim = int(m0.observation_space.shape[0])  # type: ignore[index]
+    act_dim = int(m0.action_space.shape[0])  # type: ignore[index]
+    meta = {"format": POLICY_FORMAT, "layout": learners.layout, "n_agents": learners.n_agents,
+            "n_learners": len(learners.models), "actor_only": True, "obs_dim": obs_dim,
+            "act_dim": act_dim, "net_arch": list(m0.policy.net_args["net_arch"])}
+    with zipfile.ZipFile(p, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("policy.json", json.dumps(meta, indent=2))
+        for i, m in enumerate(learners.models):
+            bio = io.BytesIO()
+            th.save(m.actor.state_dict(), bio)
+            zf.writestr(f"actor_{i}.pt", bio.getvalue())
+    return p
+
+
+def _load_actor_only(p: Path, meta: dict[str, Any], blobs: list[bytes]) -> Learners:
+    obs = spaces.Box(-1.0, 1.0, (int(meta["obs_dim"]),), np.float32)
+    act = spaces.Box(-1.0, 1.0, (int(meta["act_dim"]),), np.float32)
+    arch = [int(w) for w in meta["net_arch"]]
+    hp = TD3Hyperparams(buffer_size=1, net_arch=arch, critic_arch=[1])
+    models = []
+    for blob in blobs:
+        m = _td3(obs, act, hp, 0)
+        try:
+            state = th.load(io.BytesIO(blob), map_location="cpu", weights_only=True)
+            m.actor.load_state_dict(state)
+            m.actor_target.load_state_dict(state)
+        except (RuntimeError, KeyError, ValueError, pickle.UnpicklingError) as exc:
+            raise DataFileError(str(p), f"bad actor weights ({exc})") from None
+        models.append(m)
+    return Learners(models, meta["layout"], int(meta["n_agents"]))
+
+
 def load_learners(path: str | Path, buffers_dir: str | Path | None = None) -> Learners:
     """Load a policy archive written by :meth:`Learners.save` (and its buffers, if given).
 
@@ -191,14 +350,19 @@ def load_learners(path: str | Path, buffers_dir: str | Path | None = None) -> Le
             meta = json.loads(zf.read("policy.json"))
             if meta.get("format") != POLICY_FORMAT:
                 raise DataFileError(str(p), f"not a {POLICY_FORMAT} archive: {meta.get('format')}")
-            blobs = [zf.read(f"learner_{i}.zip") for i in range(int(meta["n_learners"]))]
+            kind = "actor_{}.pt" if meta.get("actor_only") else "learner_{}.zip"
+            blobs = [zf.read(kind.format(i)) for i in range(int(meta["n_learners"]))]
     except FileNotFoundError:
         raise DataFileError(str(p), "policy file not found") from None
     except (zipfile.BadZipFile, KeyError, json.JSONDecodeError) as exc:
         raise DataFileError(str(p), f"not an auvlab policy archive ({exc})") from None
+    if meta.get("actor_only"):
+        if buffers_dir is not None:
+            raise DataFileError(str(p), "an actor-only archive cannot resume training")
+        return _load_actor_only(p, meta, blobs)
     models = []
     for i, blob in enumerate(blobs):
-        m = TD3.load(io.BytesIO(blob), device="cpu")
+        m = TD3BC.load(io.BytesIO(blob), device="cpu")  # bc_alpha is saved with the model
         m.set_logger(Logger(folder=None, output_formats=[]))
         if buffers_dir is not None:
             m.load_replay_buffer(Path(buffers_dir) / f"buffer_{i}.pkl")

@@ -9,9 +9,11 @@ Records (one dict each, ``case`` first):
   learners), for 1 and 8 batched environments;
 * ``train``: environment steps and updates per second of a short real training run (``fast``
   profile, 8 environments);
-* ``time_to_ssn`` (not ``quick``): wall time until the periodic deterministic evaluation on
-  data collection (ES) reaches the target SSN (10 nodes per 1000-s episode, the issue's goal),
-  or the time budget runs out (``reached: false``).
+* ``time_to_ssn/shipped`` and ``time_to_ssn/td3`` (not ``quick``): wall time until the
+  periodic deterministic evaluation on data collection (S-surface, ES) reaches the target SSN
+  (10 nodes per 1000-s episode, the issue's goal), or the 30-min budget runs out
+  (``reached: false``), for the shipped policies' recipe (demonstrations + TD3+BC) and for plain
+  TD3. Up to an hour in all.
 """
 
 from __future__ import annotations
@@ -94,10 +96,17 @@ def bench_train_run(steps: int = 4000) -> dict[str, Any]:
             "updates_per_s": s["updates_per_s"], "wall_s": r.wall_s}
 
 
-def bench_time_to_ssn(target_ssn: float = 10.0, budget_s: float = 1800.0,
-                      max_steps: int = 1_000_000) -> dict[str, Any]:
-    """Wall time until the periodic evaluation (4 episodes, ES) reaches ``target_ssn``."""
+def bench_time_to_ssn(recipe: str = "shipped", target_ssn: float = 10.0,
+                      budget_s: float = 1800.0, max_steps: int = 1_000_000) -> dict[str, Any]:
+    """Wall time until the periodic evaluation (4 episodes, S-surface, ES) reaches ``target_ssn``.
+
+    ``recipe``: ``"shipped"`` is the shipped policies' config
+    (:func:`~auvlab.rl.zoo.shipped_config`: scripted-guidance demonstrations in the warm-up,
+    behaviour-cloning pre-training, TD3+BC); ``"td3"`` is plain TD3 (``fast`` profile, uniform
+    warm-up), the paper's algorithm.
+    """
     from auvlab.rl.train import Progress, train
+    from auvlab.rl.zoo import shipped_config
 
     class _Reached(Exception):
         pass
@@ -114,9 +123,14 @@ def bench_time_to_ssn(target_ssn: float = 10.0, budget_s: float = 1800.0,
         if time.perf_counter() - t0 > budget_s:
             raise TimeoutError
 
-    cfg = TrainConfig(task="data-collection", controller="s-surface", sea="es", n_auvs=2,
-                      steps=max_steps, seed=0, profile="fast", n_envs=8, eval_every=20_000,
-                      eval_episodes=4)
+    if recipe == "shipped":
+        cfg = shipped_config("data-collection-s-surface-es", steps=max_steps)
+    elif recipe == "td3":
+        cfg = TrainConfig(task="data-collection", controller="s-surface", sea="es", n_auvs=2,
+                          steps=max_steps, seed=0, profile="fast", n_envs=8, eval_every=10_000,
+                          eval_episodes=4)
+    else:
+        raise ValueError(f"recipe must be 'shipped' or 'td3', got {recipe!r}")
     reached = False
     with tempfile.TemporaryDirectory() as tmp:
         try:
@@ -125,7 +139,7 @@ def bench_time_to_ssn(target_ssn: float = 10.0, budget_s: float = 1800.0,
             reached = True
         except TimeoutError:
             pass
-    return {"case": "time_to_ssn", "target_ssn": target_ssn, "reached": reached,
+    return {"case": f"time_to_ssn/{recipe}", "target_ssn": target_ssn, "reached": reached,
             "wall_s": time.perf_counter() - t0, "best_eval_ssn": seen["best"],
             "at_step": seen["at_step"], "budget_s": budget_s}
 
@@ -136,5 +150,5 @@ def bench_train(quick: bool = False) -> list[dict[str, Any]]:
     records = [bench_updates(sec, 1), bench_updates(sec, 2), bench_collect(1, sec),
                bench_collect(8, sec), bench_train_run(2000 if quick else 20_000)]
     if not quick:
-        records.append(bench_time_to_ssn())
+        records += [bench_time_to_ssn("shipped"), bench_time_to_ssn("td3")]
     return records

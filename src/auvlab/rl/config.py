@@ -67,13 +67,25 @@ class TD3Hyperparams(StrictModel):
     batch_size: int = Field(64, ge=1, description="minibatch size [transitions]")
     buffer_size: int = Field(20_000, ge=1, description="replay capacity per learner [transitions]")
     learning_starts: int = Field(
-        1280, ge=0, description="uniform-random actions and no updates for this many env steps"
+        1280, ge=0, description="warm-up actions (TrainConfig.warmup) and no updates for this "
+        "many env steps"
     )
     policy_delay: int = Field(2, ge=1, description="critic updates per actor/target update")
     target_policy_noise: float = Field(0.1, ge=0.0, description="σ of target smoothing noise")
     target_noise_clip: float = Field(0.5, ge=0.0, description="clip of target smoothing noise")
     action_noise_sigma: float = Field(
         0.1, ge=0.0, le=2.0, description="σ of Gaussian exploration noise on the [-1, 1] action"
+    )
+    bc_steps: int = Field(
+        0, ge=0, description="actor behaviour-cloning steps on the warm-up buffer at "
+        "learning_starts (for a scripted warm-up; 0: none)"
+    )
+    critic_pretrain_steps: int = Field(
+        0, ge=0, description="critic-only TD3 updates after the cloning (0: none)"
+    )
+    bc_alpha: float = Field(
+        0.0, ge=0.0, description="TD3+BC actor regulariser α (Fujimoto & Gu 2021: 2.5); "
+        "0: plain TD3"
     )
     updates_per_step: float = Field(
         1.0, gt=0.0, le=64.0, description="gradient updates per environment step, per learner"
@@ -115,6 +127,10 @@ class TrainConfig(StrictModel):
     profile: str = Field("paper", description="hyper-parameter profile in hyperparams/td3.yml")
     hyperparams: dict[str, Any] = Field(
         default_factory=dict, description="TD3Hyperparams overrides on top of the profile"
+    )
+    warmup: Literal["random", "scripted"] = Field(
+        "random", description="warm-up actions during learning_starts: uniform random, or a "
+        "scripted guidance policy plus exploration noise (auvlab.rl.scripted; auvlab envs only)"
     )
     eval_every: int = Field(0, ge=0, description="evaluate every N steps (0: never)")
     eval_episodes: int = Field(2, ge=1, description="episodes per periodic evaluation")
@@ -189,6 +205,8 @@ def resolve(config: TrainConfig) -> TrainConfig:
             "controller", f"unknown controller {config.controller!r}; "
             f"registered: {', '.join(CONTROLLERS)}"
         )
+    if not config.is_auvlab and config.warmup == "scripted":
+        raise ConfigError("warmup", "'scripted' needs an auvlab environment (true state)")
     if not config.is_auvlab and config.n_auvs != 1:
         raise ConfigError("n_auvs", f"must be 1 for a non-auvlab env_id ({config.env_id})")
     hp = config.td3().model_dump()

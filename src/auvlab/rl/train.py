@@ -1,7 +1,10 @@
 """Train TD3 over an auvlab task: config → seeded envs → SB3 TD3 learner(s) → loop → save.
 
-Reads like CleanRL's ``td3_continuous_action.py``: uniform-random warm-up, then the actor plus
-Gaussian exploration noise; every transition into the replay buffer(s); ``updates_per_step``
+Reads like CleanRL's ``td3_continuous_action.py``: a warm-up of ``learning_starts`` steps, then
+the actor plus Gaussian exploration noise. The warm-up (``TrainConfig.warmup``) is CleanRL's
+uniform random actions, or (``"scripted"``) the replay buffer is seeded with demonstrations from
+a scripted guidance policy (:mod:`auvlab.rl.scripted`: steer to the target from the true state)
+plus the same Gaussian noise; every transition into the replay buffer(s); ``updates_per_step``
 SB3 TD3 updates per environment step (smoothed target, clipped double-Q, delayed actor,
 Polyak: :meth:`stable_baselines3.TD3.train`). The loop is ours rather than SB3's ``learn()``
 because SB3 drives one agent per environment, and the paper trains one independent TD3 per AUV
@@ -21,7 +24,10 @@ A run folder ``DIR`` holds:
   generators, loop state with the exploration generator and torch's RNG state; nothing in
   the loop draws from the global ``np.random``), the newest named by ``checkpoints/latest.json``;
   each is written to a temporary folder and renamed, so a kill leaves the last complete one;
-* ``final_model.zip`` (:meth:`~auvlab.rl.agents.Learners.save`) and ``summary.json``.
+* ``final_model.zip`` (:meth:`~auvlab.rl.agents.Learners.save`) and ``summary.json``;
+  ``best_model.zip``: the policy at the periodic evaluation with the best score (SSN for data
+  collection, else the team return), SB3's ``EvalCallback`` convention; ``summary.json`` names
+  its step and score.
 
 :func:`resume` continues a killed run from its newest checkpoint: the step count, the replay
 buffers, the optimisers and the RNG streams; environments restart fresh episodes (the partial
@@ -132,6 +138,9 @@ class _LoopState:
     rng_state: dict[str, Any] | None = None  # exploration generator
     torch_rng: Any = None  # SB3's target-smoothing noise draws from torch's generator
     last_eval: dict[str, float] | None = None
+    pretrained: bool = False  # Learners.pretrain ran (at learning_starts)
+    best_score: float | None = None  # best periodic evaluation (best_model.zip)
+    best_step: int = 0
 
 
 def versions() -> dict[str, str]:
@@ -263,6 +272,7 @@ def _loop(cfg: TrainConfig, hp: TD3Hyperparams, run: Path, batch: AgentBatch,
                                 **cfg.env_kwargs())
     E, N = batch.n_envs, batch.n_agents
     acc = _EpisodeSums(E, N)
+    guide = _guide(cfg, hp, st, batch)
     obs = batch.reset(seed=_env_seed(cfg, st))
     st.sessions += 1
     t0, step0, upd0 = time.perf_counter(), st.step, learners.n_updates
@@ -278,19 +288,14 @@ def _loop(cfg: TrainConfig, hp: TD3Hyperparams, run: Path, batch: AgentBatch,
 
     try:
         while st.step < cfg.steps:
-            # ALGO LOGIC: uniform warm-up, then the actor plus Gaussian exploration noise
-            if st.step < hp.learning_starts:
-                action = rng.uniform(-1.0, 1.0, (E, N, batch.action_space.shape[0]))
-            else:
-                noise = rng.normal(0.0, hp.action_noise_sigma, (E, N, batch.action_space.shape[0]))
-                action = learners.act(obs) + noise
-            action = np.clip(action, -1.0, 1.0).astype(np.float32)
+            action = _explore(hp, st, obs, learners, guide, rng, batch.action_space.shape[0])
             s = batch.step(action)
             # a terminated/truncated step's s.obs is its true final observation (NEXT_STEP)
             learners.add(obs, s.obs, action, s.reward, s.terminated, s.valid)
             n_valid = int(s.valid.sum())
             st.step += n_valid
             # ALGO LOGIC: updates_per_step TD3 updates per environment step, per learner
+            _pretrain(hp, st, learners, logs)
             if st.step >= hp.learning_starts:
                 st.update_debt += hp.updates_per_step * n_valid
                 n_upd = int(st.update_debt)
@@ -309,9 +314,7 @@ def _loop(cfg: TrainConfig, hp: TD3Hyperparams, run: Path, batch: AgentBatch,
             obs = s.obs
             if eval_batch is not None and st.step >= st.next_eval:
                 st.next_eval += cfg.eval_every * (1 + (st.step - st.next_eval) // cfg.eval_every)
-                rows, _ = run_episodes(learners, eval_batch, _eval_seed(cfg))
-                st.last_eval = aggregate(rows)[0]
-                logs.evaluation(st.step, st.last_eval)
+                _evaluate(cfg, run, learners, eval_batch, st, logs)
             if cfg.checkpoint_every and st.step >= st.next_checkpoint:
                 st.next_checkpoint += cfg.checkpoint_every * (
                     1 + (st.step - st.next_checkpoint) // cfg.checkpoint_every)
@@ -333,12 +336,63 @@ def _loop(cfg: TrainConfig, hp: TD3Hyperparams, run: Path, batch: AgentBatch,
     summary = {"steps": st.step, "episodes": st.episodes, "updates": learners.n_updates,
                "wall_s": st.wall_s, "samples_per_s": (st.step - step0) / dt,
                "updates_per_s": (learners.n_updates - upd0) / dt,
-               "learners": len(learners.models), "last_eval": st.last_eval}
+               "learners": len(learners.models), "last_eval": st.last_eval,
+               "best_eval_score": st.best_score, "best_eval_step": st.best_step}
     atomic_write_text(run / "summary.json", json.dumps(summary, indent=2))
     if on_progress is not None:
         on_progress(progress())
     return TrainResult(run, final, st.step, st.episodes, learners.n_updates, st.wall_s,
                        read_series(run), summary)
+
+
+def _guide(cfg: TrainConfig, hp: TD3Hyperparams, st: _LoopState, batch: AgentBatch) -> Any:
+    """The scripted guidance policy of a scripted warm-up still to run, else None."""
+    if cfg.warmup != "scripted" or st.step >= hp.learning_starts:
+        return None
+    from auvlab.rl.scripted import ScriptedGuidance, batch_core
+
+    core = batch_core(batch)
+    if core is None:
+        raise ConfigError("warmup", "'scripted' needs an auvlab environment (true state)")
+    return ScriptedGuidance(core)
+
+
+def _pretrain(hp: TD3Hyperparams, st: _LoopState, learners: Learners, logs: _Logs) -> None:
+    """Once, at ``learning_starts``: :meth:`Learners.pretrain` (if the profile asks for it)."""
+    if st.step < hp.learning_starts or st.pretrained:
+        return
+    st.pretrained = True
+    if hp.bc_steps or hp.critic_pretrain_steps:
+        logs.scalars(learners.pretrain(hp.bc_steps, hp.critic_pretrain_steps, hp.batch_size),
+                     st.step)
+
+
+def _explore(hp: TD3Hyperparams, st: _LoopState, obs: np.ndarray, learners: Learners,
+             guide: Any, rng: np.random.Generator, a_dim: int) -> np.ndarray:
+    """The step's actions (E, N, A) in [-1, 1]."""
+    E, N = obs.shape[:2]
+    # ALGO LOGIC: warm-up (uniform, or scripted guidance plus noise), then the actor plus
+    # Gaussian exploration noise
+    if st.step < hp.learning_starts and guide is not None:
+        action = guide.act(obs) + rng.normal(0.0, hp.action_noise_sigma, (E, N, a_dim))
+    elif st.step < hp.learning_starts:
+        action = rng.uniform(-1.0, 1.0, (E, N, a_dim))
+    else:
+        action = learners.act(obs) + rng.normal(0.0, hp.action_noise_sigma, (E, N, a_dim))
+    return np.clip(action, -1.0, 1.0).astype(np.float32)
+
+
+def _evaluate(cfg: TrainConfig, run: Path, learners: Learners, eval_batch: AgentBatch,
+              st: _LoopState, logs: _Logs) -> None:
+    """Periodic evaluation; keep ``best_model.zip`` (SSN for data collection, else return)."""
+    rows, _ = run_episodes(learners, eval_batch, _eval_seed(cfg))
+    st.last_eval = aggregate(rows)[0]
+    logs.evaluation(st.step, st.last_eval)
+    score = st.last_eval.get("ssn", st.last_eval["return"])
+    if st.best_score is None or score > st.best_score:
+        st.best_score, st.best_step = float(score), st.step
+        learners.save(run / ".best_model.zip.tmp")
+        (run / ".best_model.zip.tmp").replace(run / "best_model.zip")
 
 
 def _eval_seed(cfg: TrainConfig) -> int:

@@ -7,20 +7,34 @@ produced (config, seed, steps, command, versions) and what it scored (its evalua
 std, and the range ``[min, max]`` of the per-episode scores that a re-evaluation with the
 recorded seed must fall in). Policy files sit next to the manifest (``file`` is relative to it).
 
-Retraining every shipped policy is one call (``auvlab train-shipped`` in the CLI)::
+Retraining every shipped policy is one command, ``auvlab train-shipped`` (all names, into
+``src/auvlab/data/policies``), or in Python::
 
     from auvlab.rl.zoo import train_shipped, SHIPPED
     train_shipped(list(SHIPPED), out="src/auvlab/data/policies")
 
-It trains each with :func:`auvlab.rl.train.train` from :func:`shipped_config`, evaluates it
-with :func:`auvlab.rl.evaluate.evaluate`, copies ``final_model.zip`` and ``config.toml`` into
-``out`` and rewrites the manifest with the measured scores.
+It trains each with :func:`auvlab.rl.train.train` from :func:`shipped_config` (the ``demo``
+TD3 profile: the replay buffer is seeded with demonstrations from a scripted guidance policy,
+:mod:`auvlab.rl.scripted`, then TD3 with a behaviour-cloning regulariser), in a run folder
+outside the package (``work``, default ``$TMPDIR/auvlab_policy_runs``: checkpoints and
+buffers never enter the repository), takes the run's ``best_model.zip`` (best periodic
+evaluation) or else ``final_model.zip``, ships only its actor weights
+(:func:`~auvlab.rl.agents.save_actors`, ~0.14 MB per learner) as ``<name>.zip`` with the run's
+``config.toml`` as ``<name>.toml``, evaluates the shipped file (:data:`EVAL_EPISODES` episodes
+from :data:`EVAL_SEED`, and the short :data:`QUICK_EVAL` setting the tests replay) and updates
+that name's manifest entry. The update is a read-modify-write under an exclusive ``flock`` of the
+folder ``out`` with an atomic rename, so several processes may train disjoint name
+lists into the same folder at once (``auvlab train-shipped A B & auvlab train-shipped C D``).
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
+import os
 import shutil
+import tempfile
+import time
 from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
@@ -44,21 +58,38 @@ __all__ = [
     "load_policy",
     "shipped_config",
     "train_shipped",
+    "QUICK_EVAL",
 ]
 
 MANIFEST_FORMAT = "auvlab.PolicyManifest/1"
 
-#: Policies Table II (data collection, every controller, ES and VES) and Fig. 6 (both tasks,
-#: S-surface) need; values: training steps.
+#: Policies Table II (data collection: Ideal, and S-surface, PID, PVS under ES and VES) and
+#: Fig. 6 (both tasks, S-surface, ES) need; values: training steps. The paper's Ideal row has no
+#: sea state, so Ideal is trained under ES only. Sized for ~9 min each on the 2-core reference
+#: machine (~250 env steps/s with 0.5 updates per step per learner and 2 learners, after a
+#: scripted warm-up); on a slower draw of it ~25 min (~95 env steps/s, measured 2026-12-15).
 SHIPPED: dict[str, int] = {
-    **{f"data-collection-{c}-{s}": 200_000 for c in ("s-surface", "pid", "pvs", "ideal")
+    "data-collection-ideal-es": 130_000,
+    **{f"data-collection-{c}-{s}": 130_000 for c in ("s-surface", "pid", "pvs")
        for s in ("es", "ves")},
-    "target-tracking-s-surface-es": 200_000,
+    "target-tracking-s-surface-es": 130_000,
 }
 
 #: Evaluation behind every manifest score.
 EVAL_EPISODES = 10
 EVAL_SEED = 12345
+#: The short evaluation the tests replay (one episode of ``episode_s`` seconds from ``seed``).
+QUICK_EVAL: dict[str, Any] = {"episodes": 1, "episode_s": 200.0, "seed": EVAL_SEED}
+
+
+class QuickEval(StrictModel):
+    """A short deterministic evaluation and its scores (what a CI test can afford)."""
+
+    episodes: int = Field(ge=1)
+    episode_s: float = Field(gt=0.0)
+    seed: int = Field(ge=0)
+    mean: dict[str, float] = Field(default_factory=dict)
+    score_range: dict[str, tuple[float, float]] = Field(default_factory=dict)
 
 
 class PolicyEntry(StrictModel):
@@ -75,6 +106,9 @@ class PolicyEntry(StrictModel):
     config: dict[str, Any] = Field(description="the resolved TrainConfig")
     command: str = Field(description="the command that produced it")
     versions: dict[str, str] = Field(default_factory=dict)
+    wall_s: float | None = Field(None, description="training wall time [s]")
+    shipped_from: str = Field("final_model.zip", description="which model of the run, and when")
+    file_bytes: int | None = Field(None, description="size of the shipped archive [bytes]")
     eval_seed: int = EVAL_SEED
     eval_episodes: int = EVAL_EPISODES
     mean: dict[str, float] = Field(default_factory=dict, description="evaluation means")
@@ -82,6 +116,7 @@ class PolicyEntry(StrictModel):
     score_range: dict[str, tuple[float, float]] = Field(
         default_factory=dict, description="metric -> [min, max] over the evaluation episodes"
     )
+    quick: QuickEval | None = Field(None, description="the short evaluation tests replay")
 
 
 class Manifest(StrictModel):
@@ -142,7 +177,8 @@ def load_policy(name: str, manifest: str | Path | None = None
 
 
 def shipped_config(name: str, steps: int | None = None, seed: int = 0) -> TrainConfig:
-    """The TrainConfig a shipped name is trained with (the ``fast`` profile, 2 AUVs).
+    """The TrainConfig a shipped name is trained with: 2 AUVs, 8 batched envs, the ``demo``
+    profile with the scripted warm-up, an evaluation every 10 000 steps (4 episodes).
 
     Raises:
         ConfigError: the name does not parse as ``<task>-<controller>-<sea>``.
@@ -154,15 +190,56 @@ def shipped_config(name: str, steps: int | None = None, seed: int = 0) -> TrainC
             if controller and sea:
                 return resolve(TrainConfig(
                     task=task, controller=controller, sea=sea,  # type: ignore[arg-type]
-                    steps=steps or SHIPPED.get(name, 200_000), seed=seed, profile="fast",
-                    n_envs=8, eval_every=20_000, eval_episodes=4, checkpoint_every=20_000,
+                    steps=steps or SHIPPED.get(name, 130_000), seed=seed, profile="demo",
+                    warmup="scripted", n_envs=8, eval_every=10_000, eval_episodes=4,
+                    checkpoint_every=20_000, keep_checkpoints=1,
                 ))
     raise ConfigError("policy", f"{name!r} is not <task>-<controller>-<sea>")
 
 
+def score(learners: Learners, cfg: TrainConfig, episodes: int, seed: int,
+          **overrides: Any) -> tuple[list[dict[str, float]], dict[str, float], dict[str, float]]:
+    """Deterministic evaluation of ``learners`` in ``cfg``'s environment (``overrides``:
+    TrainConfig fields such as ``episode_s``): (per-episode rows, mean, std)."""
+    from auvlab.rl.batch import make_batch
+    from auvlab.rl.config import with_overrides
+    from auvlab.rl.evaluate import aggregate, run_episodes
+
+    c = with_overrides(cfg, **overrides) if overrides else cfg
+    batch = make_batch(c.resolved_env_id, episodes, c.n_auvs, **c.env_kwargs())
+    try:
+        rows, _ = run_episodes(learners, batch, seed)
+    finally:
+        batch.close()
+    mean, std = aggregate(rows)
+    return rows, mean, std
+
+
+def _range(rows: list[dict[str, float]]) -> dict[str, tuple[float, float]]:
+    return {k: (min(r[k] for r in rows), max(r[k] for r in rows)) for k in rows[0]}
+
+
+def _update_manifest(mpath: Path, entry: PolicyEntry) -> Manifest:
+    """Replace ``entry.name``'s entry: read-modify-write under an exclusive file lock."""
+    from auvlab.rl.evaluate import atomic_write_text
+
+    fd = os.open(mpath.parent, os.O_RDONLY)  # lock the folder: no lock file to ship
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        manifest = read_manifest(mpath) if mpath.is_file() else Manifest()
+        entries = {e.name: e for e in manifest.policies}
+        entries[entry.name] = entry
+        manifest = Manifest(policies=sorted(entries.values(), key=lambda e: e.name))
+        atomic_write_text(mpath, json.dumps(manifest.model_dump(mode="json"), indent=2) + "\n")
+    finally:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        os.close(fd)
+    return manifest
+
+
 def train_shipped(names: Sequence[str], out: str | Path, *, steps: int | None = None,
                   seed: int = 0, work: str | Path | None = None) -> Manifest:
-    """Train, evaluate and register shipped policies; rewrite ``out/manifest.json``.
+    """Train, evaluate and register shipped policies; update ``out/manifest.json``.
 
     Args:
         names: policy names (``list(SHIPPED)`` for all).
@@ -170,42 +247,53 @@ def train_shipped(names: Sequence[str], out: str | Path, *, steps: int | None = 
             ``src/auvlab/data/policies`` to update the shipped set).
         steps: training budget override (default: :data:`SHIPPED`'s).
         seed: training seed.
-        work: folder for the full run folders (default ``out/../policy_runs``).
+        work: folder for the full run folders (default ``$TMPDIR/auvlab_policy_runs``).
 
     Returns:
-        The new manifest (entries for other names are kept).
+        The manifest after the last update (entries for other names are kept).
     """
-    from auvlab.rl.evaluate import evaluate
+    from auvlab.rl.agents import save_actors
     from auvlab.rl.train import train, versions
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    work = Path(work) if work is not None else out.parent / "policy_runs"
+    work = Path(work) if work is not None else Path(tempfile.gettempdir()) / "auvlab_policy_runs"
     mpath = out / "manifest.json"
     manifest = read_manifest(mpath) if mpath.is_file() else Manifest()
-    entries = {e.name: e for e in manifest.policies}
     for name in names:
         cfg = shipped_config(name, steps, seed)
         run = work / name
         if run.exists():
             shutil.rmtree(run)
-        train(cfg, run)
-        doc = evaluate(run, episodes=EVAL_EPISODES, seed=EVAL_SEED, out_dir=run / "eval")
-        shutil.copyfile(run / "final_model.zip", out / f"{name}.zip")
+        t0 = time.perf_counter()
+        res = train(cfg, run)
+        wall = time.perf_counter() - t0
+        best = run / "best_model.zip"
+        if best.is_file():
+            src = (f"best_model.zip (periodic evaluation at step "
+                   f"{res.summary.get('best_eval_step')}, score "
+                   f"{res.summary.get('best_eval_score')})")
+        else:
+            best, src = run / "final_model.zip", f"final_model.zip (step {res.steps})"
+        dst = out / f"{name}.zip"
+        save_actors(load_learners(best), dst)
         (out / f"{name}.toml").write_text(dump_toml(cfg))
-        rng = {k: (min(e[k] for e in doc["episodes"]), max(e[k] for e in doc["episodes"]))
-               for k in doc["mean"]}
-        entries[name] = PolicyEntry(
-            name=name, file=f"{name}.zip", task=cfg.task, controller=cfg.controller,
+        shipped = load_learners(dst)  # score exactly what ships
+        rows, mean, std = score(shipped, cfg, EVAL_EPISODES, EVAL_SEED)
+        q = dict(QUICK_EVAL)
+        q_rows, q_mean, _ = score(shipped, cfg, q["episodes"], q["seed"],
+                                  episode_s=q["episode_s"])
+        entry = PolicyEntry(
+            name=name, file=dst.name, task=cfg.task, controller=cfg.controller,
             sea=cfg.sea, n_auvs=cfg.n_auvs, seed=cfg.seed, steps=cfg.steps,
             config=cfg.model_dump(mode="json"),
-            command=f"auvlab.rl.zoo.train_shipped([{name!r}], out={str(out)!r}, "
-                    f"steps={steps!r}, seed={seed})",
-            versions=versions(), mean=doc["mean"], std=doc["std"], score_range=rng,
+            command=f"auvlab train-shipped {name} --seed {seed}"
+                    + (f" --steps {steps}" if steps else "")
+                    + f"  (= auvlab.rl.zoo.train_shipped([{name!r}], out=..., steps={steps!r}, "
+                      f"seed={seed}))",
+            versions=versions(), wall_s=round(wall, 1), shipped_from=src,
+            file_bytes=dst.stat().st_size, mean=mean, std=std, score_range=_range(rows),
+            quick=QuickEval(**q, mean=q_mean, score_range=_range(q_rows)),
         )
-    manifest = Manifest(policies=sorted(entries.values(), key=lambda e: e.name))
-    from auvlab.rl.evaluate import atomic_write_text
-
-    atomic_write_text(mpath, json.dumps(manifest.model_dump(mode="json"), indent=2))
+        manifest = _update_manifest(mpath, entry)
     return manifest
-

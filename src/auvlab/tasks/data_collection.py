@@ -100,7 +100,8 @@ class RewardWeights(StrictModel):
     energy      −0.001 per W                                     −0.015 stopped, −0.105
                                                                   hovering, −0.11 at 1.5 m/s,
                                                                   −0.24 at 2 m/s, −0.40 at 2.3
-    border      −0.06 per m inside the 15 m margin               0 … −0.9 at the border
+    border      −0.06 per m inside the 15 m margin               0 … −0.9 at the border,
+                (bounded outside: −0.06 · (2 · 15 + 1) at most)  ≤ −1.86 outside
     depth_band  −0.12 per m inside the seabed (10 m) / surface   0 … −1.2 at the seabed,
                 (20 m) band                                      −2.4 at the surface
     collision   −5 per m closer than 10 m to another AUV         0 … −25 at 5 m (crash)
@@ -573,7 +574,8 @@ def reward_terms(
         summed over an approach it is the net distance closed.
         ``service`` = 1 if the AUV served a node this step [-];
         ``energy`` = −P [W];
-        ``border`` = :func:`~auvlab.tasks.rewards.border_penalty` with ``border_margin_m`` [m];
+        ``border`` = :func:`~auvlab.tasks.rewards.border_penalty` with ``border_margin_m``
+        inside the area, bounded outside (:func:`_bounded_border`) [m];
         ``depth_band`` = :func:`~auvlab.tasks.rewards.depth_band_penalty` (10 m above the
         seabed, 20 m below the surface) [m];
         ``collision`` = :func:`~auvlab.tasks.rewards.proximity_penalty` with
@@ -592,15 +594,33 @@ def reward_terms(
         "waypoint": (d_prev - d_now) / cfg.distance_scale_m,
         "service": events.served.astype(np.float64),
         "energy": -np.asarray(power_w, dtype=np.float64) + np.zeros(p.shape[:2]),
-        "border": border_penalty(
-            p[..., :2], (0.0, 0.0), (cfg.area_x_m, cfg.area_y_m), cfg.border_margin_m
-        ),
+        "border": _bounded_border(cfg, p[..., :2]),
         "depth_band": depth_band_penalty(
             p[..., 2], seabed_depth_m, cfg.seabed_band_m, cfg.surface_band_m
         ),
         "collision": proximity_penalty(p, cfg.safe_distance_m),
         "crash": crash + np.zeros(p.shape[:2]),
     }
+
+
+def _bounded_border(cfg: DataCollectionConfig, xy: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Border term [m], bounded: the margin penalty at the nearest point of the area, minus 1
+    while outside.
+
+    Inside the area this is :func:`~auvlab.tasks.rewards.border_penalty`. Outside it stays at
+    the value at the border (``−margin`` per violated axis) plus the outside indicator, so it is
+    at most ``2 · margin + 1`` (31 m, −1.86 per step weighted) instead of growing with the
+    distance outside. Why clip rather than terminate: an AUV that waves or a bad action push out
+    of the area is not a crash (no seabed or vehicle contact), and an unbounded term let a
+    drifted-out AUV accumulate penalties larger than any episode's services (thousands), which
+    swamped the critics' targets. Outside is still strictly worse than any point inside (the −1
+    and the full margin), and the waypoint term, whose targets all lie inside, gives the
+    gradient back.
+    """
+    hi = np.array([cfg.area_x_m, cfg.area_y_m])
+    inside = np.clip(xy, 0.0, hi)
+    outside = np.any((xy < 0.0) | (xy > hi), axis=-1)
+    return border_penalty(inside, (0.0, 0.0), hi, cfg.border_margin_m) - outside
 
 
 def reward(cfg: DataCollectionConfig, terms: dict[str, NDArray[np.float64]]) -> NDArray[np.float64]:

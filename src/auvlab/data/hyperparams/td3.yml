@@ -39,13 +39,31 @@
   action_noise_sigma: 0.2
   updates_per_step: 0.5
 
+# demo: fast plus learning from a scripted warm-up (TrainConfig.warmup = "scripted", what the
+#   shipped policies use). Plain TD3 from uniform warm-up did not learn data collection in a
+#   30 min budget (best eval SSN 1.4); seeded with 16 000 steps of scripted-guidance
+#   demonstrations (auvlab.rl.scripted, ~8 s of simulation) it still lost a cloned policy
+#   within ten actor updates (the critics extrapolate off the narrow demonstration data), so:
+#   3000 behaviour-cloning steps of the actor and 3000 critic-only updates at learning_starts
+#   (Learners.pretrain), then TD3 with the TD3+BC actor regulariser (Fujimoto & Gu 2021)
+#   bc_alpha = 0.5 (their 2.5 lost the cloned policy here; a smaller alpha keeps the actor
+#   nearer the replay data).
+.demo: &demo
+  <<: *fast
+  learning_starts: 16000
+  bc_steps: 3000
+  critic_pretrain_steps: 3000
+  bc_alpha: 0.5
+
 auvlab/DataCollection-v0:
   paper: *paper
   fast: *fast
+  demo: *demo
 
 auvlab/TargetTracking-v0:
   paper: *paper
   fast: *fast
+  demo: *demo
 
 # Small Gymnasium control tasks the tests and benchmarks use to check the learner itself.
 Pendulum-v1:
@@ -64,3 +82,4 @@ Pendulum-v1:
 default:
   paper: *paper
   fast: *fast
+  demo: *demo

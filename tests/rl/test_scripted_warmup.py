@@ -1,0 +1,55 @@
+"""The scripted guidance policy serves nodes; the scripted warm-up and pre-training run."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auvlab.errors import ConfigError
+from auvlab.rl.batch import make_batch
+from auvlab.rl.config import TrainConfig, resolve
+from auvlab.rl.evaluate import RandomPolicy, aggregate, run_episodes
+from auvlab.rl.scripted import ScriptedGuidance, batch_core
+from auvlab.rl.train import train
+
+
+class _Guided:
+    def __init__(self, guide: ScriptedGuidance) -> None:
+        self.guide = guide
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.guide.act(obs)
+
+
+@pytest.mark.parametrize("controller", ["ideal", "s-surface"])
+def test_scripted_guidance_serves_nodes(controller: str) -> None:
+    cfg = resolve(TrainConfig(controller=controller, sea="calm", episode_s=200.0))
+    batch = make_batch(cfg.resolved_env_id, 2, 2, **cfg.env_kwargs())
+    core = batch_core(batch)
+    assert core is not None
+    rows, _ = run_episodes(_Guided(ScriptedGuidance(core)), batch, 7)
+    batch2 = make_batch(cfg.resolved_env_id, 2, 2, **cfg.env_kwargs())
+    rand, _ = run_episodes(RandomPolicy(3, seed=0), batch2, 7)
+    assert aggregate(rows)[0]["ssn"] >= 3.0 > aggregate(rand)[0]["ssn"]
+
+
+def test_scripted_warmup_seeds_the_buffer_and_pretrains(tmp_path: Path) -> None:
+    cfg = TrainConfig(controller="ideal", sea="calm", n_auvs=2, steps=400, seed=0, n_envs=4,
+                      episode_s=60.0, profile="demo", warmup="scripted",
+                      hyperparams={"learning_starts": 300, "bc_steps": 20,
+                                   "critic_pretrain_steps": 20})
+    r = train(cfg, tmp_path / "run")
+    with open(tmp_path / "run" / "progress.csv", newline="") as fh:
+        rows = [row for row in csv.DictReader(fh) if float(row["step"]) <= 300]
+    # warm-up episodes (scripted plus noise) serve nodes; uniform random ones hardly do
+    assert rows and max(float(row["ssn"]) for row in rows) >= 1.0
+    assert r.updates > 0
+
+
+def test_scripted_warmup_needs_an_auvlab_env() -> None:
+    with pytest.raises(ConfigError) as exc:
+        resolve(TrainConfig(env_id="Pendulum-v1", n_auvs=1, warmup="scripted"))
+    assert exc.value.field == "warmup"
