@@ -228,11 +228,8 @@ def policies_cmd(
         row: dict[str, Any] = {"name": e.name, "steps": e.steps, "seed": e.seed,
                                "train_min": None if e.wall_s is None else e.wall_s / 60.0,
                                "episodes": e.eval_episodes}
-        for k in ("ssn", "ec", "dt"):
-            if k in e.mean:
-                row[k] = f"{e.mean[k]:.1f} ± {e.std.get(k, 0.0):.1f}"
-        if "ssn" not in e.mean:
-            row["return"] = f"{e.mean.get('return', float('nan')):.1f}"
+        for k in ("ssn", "ec", "dt", "return"):  # every row has every column ("-": not scored)
+            row[k] = f"{e.mean[k]:.1f} ± {e.std.get(k, 0.0):.1f}" if k in e.mean else "-"
         rows.append(row)
     _emit(rows, as_json, "auvlab policies (src/auvlab/data/policies/manifest.json)")
 

@@ -15,7 +15,6 @@ from auvlab.experiments import tune
 from auvlab.experiments.tune import (
     UNDER_REGULATED,
     build_space,
-    demonstrated_train_config,
     run_tune,
 )
 from auvlab.rl.config import TrainConfig
@@ -115,13 +114,8 @@ def test_kill_then_resume_redoes_nothing(tmp_path: Path, monkeypatch: pytest.Mon
 
 @pytest.mark.slow
 def test_heuristic_from_under_regulated_yaw_improves_and_stops(tmp_path: Path) -> None:
-    """The issue's requirement on the real task (about 10 min on 2 cores)."""
-    train = demonstrated_train_config(6000, n_auvs=2, episode_s=300.0,
-                                      hyperparams={"updates_per_step": 0.25})
-    cfg = TuneConfig(iterations=5, ideal_iterations=1, train_steps=6000, patience=3)
-    res = run_tune("data-collection", "es", "heuristic", tmp_path, config=cfg,
-                   train_config=train, initial=UNDER_REGULATED, eval_episodes=4,
-                   track_duration_s=200.0)
+    """The issue's requirement on the real task (about 10-20 min on 2 cores)."""
+    res = tune.small_real_run("heuristic", tmp_path)
     ctrl = [r for r in res.records if r["stage"] == "controlled"]
     zeta1 = [r["params"]["zeta"]["yaw.zeta1"] for r in ctrl]
     assert zeta1[0] == 0.1 and max(zeta1) > 0.1 and zeta1[1] > zeta1[0]
@@ -129,4 +123,4 @@ def test_heuristic_from_under_regulated_yaw_improves_and_stops(tmp_path: Path) -
     assert min(nrmse[1:]) < nrmse[0]
     ssn = [r["metrics"]["ssn"] for r in ctrl]
     assert max(ssn[1:]) > ssn[0]
-    assert ctrl[-1]["stop"] in {"advisor", "patience"} or len(ctrl) < cfg.iterations
+    assert ctrl[-1]["stop"] in {"advisor", "patience"} or len(ctrl) < 5

@@ -53,3 +53,11 @@ def test_scripted_warmup_needs_an_auvlab_env() -> None:
     with pytest.raises(ConfigError) as exc:
         resolve(TrainConfig(env_id="Pendulum-v1", n_auvs=1, warmup="scripted"))
     assert exc.value.field == "warmup"
+
+
+def test_evaluate_accepts_the_scripted_guidance_by_name() -> None:
+    from auvlab.rl.evaluate import evaluate
+
+    doc = evaluate("scripted-data-collection", "ideal", "calm", episodes=1, seed=7,
+                   env_overrides={"episode_s": 200.0})
+    assert doc["n_auvs"] == 2 and doc["mean"]["ssn"] >= 3.0

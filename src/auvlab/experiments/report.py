@@ -167,7 +167,9 @@ def _trained_with(source: Mapping[str, Any]) -> str:
 
         for e in read_manifest(source.get("manifest")).policies:
             if e.name == str(source["policy"]):
-                return (f"profile {e.config.get('profile')}, {e.steps} steps, seed {e.seed}")
+                warm = " + scripted-guidance warm-up" if e.config.get("warmup") == "scripted" \
+                    else ""
+                return f"profile {e.config.get('profile')}{warm}, {e.steps} steps, seed {e.seed}"
     except Exception:  # noqa: BLE001 - the report must not fail on a bad manifest
         return "unknown"
     return "unknown"
@@ -287,6 +289,25 @@ def _row(rows: Sequence[Mapping[str, Any]], c: str, s: str) -> Mapping[str, Any]
     return next((r for r in rows if r["controller"] == c and r["sea"] == s), None)
 
 
+def _shipped_notes(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Discussion bullets on how the shipped policies were trained and what that does to DT."""
+    lines = ["- **How the shipped policies were trained.** Not with the paper's plain TD3, which "
+             "served no nodes at the affordable budget: the replay buffer is seeded with "
+             "demonstrations from a scripted guidance policy (`auvlab.rl.scripted`), the actor "
+             "is behaviour-cloned on them, then trained with TD3+BC; the best periodic "
+             "evaluation is shipped (README, \"Shipped policies\"). Every row is trained the "
+             "same way."]
+    ss = next((r for r in rows if (r.get("controller"), r.get("sea")) == ("s-surface", "es")),
+              None)
+    if ss is not None and float(ss.get("dt_mean", 0.0)) > 100.0:
+        lines.append("- **Danger time far above the paper's.** The learned policies descend "
+                     "below 10 m altitude toward the seabed nodes (the waypoint term rewards "
+                     "closing the 3-D distance to a node on the seabed, and the depth-band weight "
+                     "does not outweigh it), where the scripted guidance they were seeded with "
+                     "stays above; the reward weights were not tuned for the shipped policies.")
+    return lines
+
+
 def _discussion(settings: Mapping[str, Any], sources: Mapping[str, Any],
                 rows: Sequence[Mapping[str, Any]], checks: Mapping[str, Any],
                 tracking: Mapping[str, Any] | None, tune_dir: Path | None, out: Path) -> str:
@@ -348,6 +369,8 @@ def _discussion(settings: Mapping[str, Any], sources: Mapping[str, Any],
                          "used GPT-4o and DeepSeek-V3, whose prompts were never published). "
                          f"It ran {len(recs)} iteration(s) on this budget; Fig. 3 shows its "
                          "decisions, not the paper's.")
+    if "shipped" in labels:
+        lines += _shipped_notes(rows)
     lines += ["- **Ideal row.** The paper's Ideal has no sea state; auvlab's is the Ideal policy "
               "(kinematic, within the speed and turn limits) evaluated under ES.",
               "- **What is the same.** The metrics follow the paper's definitions (SSN: "

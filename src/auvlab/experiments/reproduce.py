@@ -338,7 +338,7 @@ def _stage_policies(ctx: _Ctx) -> dict[str, Any]:
             sources[row_key(c, s)] = {"policy": str(dc), "label": UNTRAINED_LABEL}
         sources["target-tracking"] = {"policy": str(tt), "label": UNTRAINED_LABEL}
     else:
-        label = f"retrained (paper profile, {b.train_steps} steps)"
+        label = f"retrained (paper profile: plain TD3, {b.train_steps} steps)"
         for c, s in ROWS:
             run = _train_one(ctx, f"{TASK}-{c}-{s}", folder, throwaway=False)
             sources[row_key(c, s)] = {"policy": str(run), "label": label}
@@ -373,7 +373,9 @@ def _train_one(ctx: _Ctx, name: str, folder: Path, throwaway: bool) -> Path:
                              checkpoint_every=0,
                              hyperparams={**cfg.hyperparams, "learning_starts": steps + 1})
     else:
-        cfg = with_overrides(cfg, profile="paper", hyperparams={}, n_envs=1,
+        # the paper's algorithm as the paper ran it: plain TD3 (uniform warm-up, no
+        # demonstrations), the authors' hyper-parameters, one environment
+        cfg = with_overrides(cfg, profile="paper", warmup="random", hyperparams={}, n_envs=1,
                              eval_every=50_000, checkpoint_every=50_000)
     train(cfg, run)
     return run

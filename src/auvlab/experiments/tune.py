@@ -85,6 +85,7 @@ __all__ = [
     "EvaluateStep",
     "TrackStep",
     "run_tune",
+    "small_real_run",
 ]
 
 UNDER_REGULATED: dict[str, float] = {"yaw.zeta1": 0.1, "yaw.zeta2": 1.0}
@@ -657,7 +658,8 @@ def run_tune(
         controller: the controller whose gains are tuned (``s-surface``; ``pid``/``pvs`` for
             the baselines, as the paper did before comparing).
         train_config: training settings (profile, AUVs, episode length, hyper-parameters);
-            task, sea and controller are taken from the arguments.
+            task, sea and controller are taken from the arguments. Default:
+            :func:`demonstrated_train_config` for ``config.train_steps``.
         initial: starting values by parameter name (e.g. :data:`UNDER_REGULATED`); the rest
             start at the configs' defaults.
         preferences: requirements TOML path or model (default: the shipped one).
@@ -680,7 +682,7 @@ def run_tune(
     cfg = config or TuneConfig()
     if isinstance(advisor, str):
         cfg = validate(TuneConfig, {**cfg.model_dump(), "advisor": advisor}, prefix="tune")
-    base = (train_config or TrainConfig()).model_copy(
+    base = (train_config or demonstrated_train_config(cfg.train_steps)).model_copy(
         update={"task": task, "sea": sea, "controller": controller, "seed": cfg.seed})
     base = resolve(validate(TrainConfig, base.model_dump(), prefix="train"))
     space = build_space(task, controller)
@@ -708,3 +710,20 @@ def run_tune(
                                                           "transcript", None) or transcript)
     summary_figure(run_dir)
     return result
+
+
+def small_real_run(advisor: str | Advisor, out: str | Path, **kw: Any) -> TuningResult:
+    """Fig. 3's under-regulated yaw start on the real task at a budget 2 cores can afford.
+
+    Data collection under ES, 2 AUVs, 300-s episodes; one Ideal and up to five controlled
+    iterations of 6,000 training steps (:func:`demonstrated_train_config`, 0.25 updates per
+    step), 4 evaluation episodes, 200 s of tracking, patience 3. The slow test
+    (``tests/experiments/test_tune.py``) runs it with the heuristic advisor;
+    ``examples/compare_advisors.py`` runs it with each offline advisor. ``kw``: further
+    :func:`run_tune` arguments.
+    """
+    train = demonstrated_train_config(6000, n_auvs=2, episode_s=300.0,
+                                      hyperparams={"updates_per_step": 0.25})
+    cfg = TuneConfig(iterations=5, ideal_iterations=1, train_steps=6000, patience=3)
+    return run_tune("data-collection", "es", advisor, out, config=cfg, train_config=train,
+                    initial=UNDER_REGULATED, eval_episodes=4, track_duration_s=200.0, **kw)

@@ -34,6 +34,7 @@ from auvlab.rl.config import TrainConfig, with_overrides
 
 __all__ = [
     "METRIC_RENAMES",
+    "SCRIPTED_POLICIES",
     "Actor",
     "RandomPolicy",
     "run_episodes",
@@ -43,6 +44,12 @@ __all__ = [
     "evaluate",
     "atomic_write_text",
 ]
+
+#: Names :func:`evaluate` accepts for the scripted guidance policy of each task
+#: (:class:`auvlab.rl.scripted.ScriptedGuidance`: steers from the true state; not learned), a
+#: reference point for the learned policies.
+SCRIPTED_POLICIES: dict[str, str] = {"scripted-data-collection": "data-collection",
+                                     "scripted-target-tracking": "target-tracking"}
 
 #: environment metric name -> metrics.json name.
 METRIC_RENAMES: dict[str, str] = {"ec_w": "ec", "dt_s": "dt"}
@@ -79,6 +86,9 @@ def atomic_write_text(path: Path, text: str) -> Path:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     with os.fdopen(fd, "w") as fh:
         fh.write(text)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make run files private to their writer
     os.replace(tmp, path)
     return path
 
@@ -188,8 +198,9 @@ def evaluate(
     """Evaluate a policy deterministically.
 
     Args:
-        policy: a run folder, a policy archive inside one, or a shipped name
-            (``data-collection-s-surface-es``, see :func:`auvlab.rl.zoo.load_policy`).
+        policy: a run folder, a policy archive inside one, a shipped name
+            (``data-collection-s-surface-es``, see :func:`auvlab.rl.zoo.load_policy`), or
+            a :data:`SCRIPTED_POLICIES` name (2 AUVs, the task's defaults).
         controller: evaluate under this controller (default: the one it was trained with).
         sea: evaluate in this sea preset (default: the training one).
         episodes: number of episodes (> 0); episode i uses seed ``seed + i``.
@@ -211,7 +222,11 @@ def evaluate(
     if episodes < 1:
         raise ConfigError("episodes", f"must be >= 1, got {episodes}")
     p = Path(policy)
-    if p.exists():
+    scripted = str(policy) in SCRIPTED_POLICIES
+    learners: Actor
+    if scripted:  # resolved below, once the environments exist
+        cfg = TrainConfig(task=SCRIPTED_POLICIES[str(policy)], n_auvs=2)  # type: ignore[arg-type]
+    elif p.exists():
         learners, cfg = load_run_policy(p)
     else:
         from auvlab.rl.zoo import load_policy
@@ -219,6 +234,12 @@ def evaluate(
         learners, cfg = load_policy(str(policy), manifest=manifest)
     cfg = with_overrides(cfg, controller=controller, sea=sea, **dict(env_overrides or {}))
     batch = make_batch(cfg.resolved_env_id, episodes, cfg.n_auvs, **cfg.env_kwargs())
+    if scripted:
+        from auvlab.rl.scripted import ScriptedGuidance, batch_core
+
+        core = batch_core(batch)
+        assert core is not None  # an auvlab task env
+        learners = ScriptedGuidance(core)
     try:
         rows, rec = run_episodes(learners, batch, seed, record=out_dir is not None)
     finally:
