@@ -221,7 +221,7 @@ def policies_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list of records.")] = False,
 ) -> None:
     """The shipped policies: how each was trained and what it scores (its manifest entry)."""
-    from auvlab.rl.zoo import read_manifest
+    from auvlab.rl.zoo import default_manifest_path, read_manifest
 
     rows = []
     for e in read_manifest().policies:
@@ -231,7 +231,7 @@ def policies_cmd(
         for k in ("ssn", "ec", "dt", "return"):  # every row has every column ("-": not scored)
             row[k] = f"{e.mean[k]:.1f} ± {e.std.get(k, 0.0):.1f}" if k in e.mean else "-"
         rows.append(row)
-    _emit(rows, as_json, "auvlab policies (src/auvlab/data/policies/manifest.json)")
+    _emit(rows, as_json, f"auvlab policies ({default_manifest_path()})")
 
 
 @bench_app.command("train")

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from auvlab.errors import ConfigError
@@ -16,21 +15,13 @@ from auvlab.rl.scripted import ScriptedGuidance, batch_core
 from auvlab.rl.train import train
 
 
-class _Guided:
-    def __init__(self, guide: ScriptedGuidance) -> None:
-        self.guide = guide
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        return self.guide.act(obs)
-
-
 @pytest.mark.parametrize("controller", ["ideal", "s-surface"])
 def test_scripted_guidance_serves_nodes(controller: str) -> None:
     cfg = resolve(TrainConfig(controller=controller, sea="calm", episode_s=200.0))
     batch = make_batch(cfg.resolved_env_id, 2, 2, **cfg.env_kwargs())
     core = batch_core(batch)
     assert core is not None
-    rows, _ = run_episodes(_Guided(ScriptedGuidance(core)), batch, 7)
+    rows, _ = run_episodes(ScriptedGuidance(core), batch, 7)
     batch2 = make_batch(cfg.resolved_env_id, 2, 2, **cfg.env_kwargs())
     rand, _ = run_episodes(RandomPolicy(3, seed=0), batch2, 7)
     assert aggregate(rows)[0]["ssn"] >= 3.0 > aggregate(rand)[0]["ssn"]

@@ -297,8 +297,7 @@ def _shipped_notes(rows: Sequence[Mapping[str, Any]]) -> list[str]:
              "is behaviour-cloned on them, then trained with TD3+BC; the best periodic "
              "evaluation is shipped (README, \"Shipped policies\"). Every row is trained the "
              "same way."]
-    ss = next((r for r in rows if (r.get("controller"), r.get("sea")) == ("s-surface", "es")),
-              None)
+    ss = _row(rows, "s-surface", "es")
     if ss is not None and float(ss.get("dt_mean", 0.0)) > 100.0:
         lines.append("- **Danger time far above the paper's.** The learned policies descend "
                      "below 10 m altitude toward the seabed nodes (the waypoint term rewards "

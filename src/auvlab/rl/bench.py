@@ -105,6 +105,7 @@ def bench_time_to_ssn(recipe: str = "shipped", target_ssn: float = 10.0,
     behaviour-cloning pre-training, TD3+BC); ``"td3"`` is plain TD3 (``fast`` profile, uniform
     warm-up), the paper's algorithm.
     """
+    from auvlab.rl.config import with_overrides
     from auvlab.rl.train import Progress, train
     from auvlab.rl.zoo import shipped_config
 
@@ -125,10 +126,9 @@ def bench_time_to_ssn(recipe: str = "shipped", target_ssn: float = 10.0,
 
     if recipe == "shipped":
         cfg = shipped_config("data-collection-s-surface-es", steps=max_steps)
-    elif recipe == "td3":
-        cfg = TrainConfig(task="data-collection", controller="s-surface", sea="es", n_auvs=2,
-                          steps=max_steps, seed=0, profile="fast", n_envs=8, eval_every=10_000,
-                          eval_episodes=4)
+    elif recipe == "td3":  # the same run with plain TD3's profile and warm-up
+        cfg = with_overrides(shipped_config("data-collection-s-surface-es", steps=max_steps),
+                             profile="fast", warmup="random", hyperparams={})
     else:
         raise ValueError(f"recipe must be 'shipped' or 'td3', got {recipe!r}")
     reached = False

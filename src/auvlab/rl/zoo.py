@@ -253,6 +253,7 @@ def train_shipped(names: Sequence[str], out: str | Path, *, steps: int | None = 
         The manifest after the last update (entries for other names are kept).
     """
     from auvlab.rl.agents import save_actors
+    from auvlab.rl.evaluate import atomic_write_text
     from auvlab.rl.train import train, versions
 
     out = Path(out)
@@ -277,7 +278,7 @@ def train_shipped(names: Sequence[str], out: str | Path, *, steps: int | None = 
             best, src = run / "final_model.zip", f"final_model.zip (step {res.steps})"
         dst = out / f"{name}.zip"
         save_actors(load_learners(best), dst)
-        (out / f"{name}.toml").write_text(dump_toml(cfg))
+        atomic_write_text(out / f"{name}.toml", dump_toml(cfg))
         shipped = load_learners(dst)  # score exactly what ships
         rows, mean, std = score(shipped, cfg, EVAL_EPISODES, EVAL_SEED)
         q = dict(QUICK_EVAL)
