@@ -93,18 +93,32 @@ def record(case: str, *, batch: int, backend: str, vehicle_substeps_per_s: float
 
 def best_rate(fn: Callable[[], object], work_per_call: float, s: BenchSettings) -> float:
     """Best throughput of ``fn`` in work units per second over ``s.repeats`` windows."""
-    fn()  # warm-up: compile, fill caches
-    best = 0.0
-    for _ in range(s.repeats):
-        calls = 0
-        t0 = time.perf_counter()
-        while True:
-            fn()
-            calls += 1
-            el = time.perf_counter() - t0
-            if el >= s.min_time:
-                break
-        best = max(best, calls * work_per_call / el)
+    return best_rates({"fn": fn}, work_per_call, s)["fn"]
+
+
+def best_rates(fns: dict[str, Callable[[], object]], work_per_call: float, s: BenchSettings,
+               rounds: int = 1) -> dict[str, float]:
+    """Best throughput of each function, timing windows interleaved across the functions.
+
+    A ratio between two cases timed one after the other picks up the machine's drift between
+    them (on this shared 2-core host the same kernel's speed moves by 30% within a minute);
+    interleaving the windows (``rounds`` x ``s.repeats`` of each, in turn) and keeping each
+    case's best makes both numbers see the same machine.
+    """
+    for fn in fns.values():
+        fn()  # warm-up: compile, fill caches
+    best = dict.fromkeys(fns, 0.0)
+    for _ in range(s.repeats * rounds):
+        for name, fn in fns.items():
+            calls = 0
+            t0 = time.perf_counter()
+            while True:
+                fn()
+                calls += 1
+                el = time.perf_counter() - t0
+                if el >= s.min_time:
+                    break
+            best[name] = max(best[name], calls * work_per_call / el)
     return best
 
 
@@ -297,9 +311,12 @@ def _law_loop(law, cp, cs, eta, nu, ua, ref, vw, dt, out, n_rep):  # type: ignor
 def _controller_cost(s: BenchSettings) -> list[dict[str, Any]]:
     """One thread, batch of 1024: a control-law call against a vehicle sub-step.
 
-    ``law_calls_per_s`` counts calls of the controller's per-vehicle law alone (held state, so it
-    measures the law's arithmetic); the ``dynamics_serial`` record is the vehicle sub-step alone
-    on one thread, for the same batch.
+    ``controller_law_*`` records time the controller's per-vehicle law alone (held pose, so they
+    measure the law's arithmetic); the ``dynamics_serial`` record is the vehicle sub-step alone
+    on one thread, for the same batch and pose. Roll and pitch are drawn away from 0 (libm's sin
+    and cos have a fast path at 0 that would flatter both), the timing windows of all four are
+    interleaved (:func:`best_rates`), and ``cost_vs_dynamics`` is the law's time per call over
+    the sub-step's.
     """
     from auvlab.control import make_controller, pack_reference
     from auvlab.sim.vehicle.kernels import step_batch_serial
@@ -308,22 +325,22 @@ def _controller_cost(s: BenchSettings) -> list[dict[str, Any]]:
     batch, n_rep = 1024, 20
     state, uc, vw = _dynamics_inputs(batch)
     p = Remus100Params().pack()
-    out = []
-    rate = best_rate(lambda: step_batch_serial(p, state.eta, state.nu, state.u_actual, uc, vw,
-                                               0.05, n_rep, 0), batch * n_rep, s)
-    out.append(record("dynamics_serial", batch=batch, backend="numba",
-                      vehicle_substeps_per_s=rate, threads=1, ns_per_vehicle_substep=1e9 / rate))
     ref = pack_reference(batch, 1200.0, theta=0.05, psi_dot=0.02)
+    eta, nu, ua = (np.ascontiguousarray(a) for a in (state.eta, state.nu, state.u_actual))
+    rng = np.random.default_rng(1)
+    eta[:, 3], eta[:, 4] = rng.uniform(-0.2, 0.2, batch), rng.uniform(-0.3, 0.3, batch)
+    fns: dict[str, Callable[[], object]] = {"dynamics_serial": lambda: step_batch_serial(
+        p, eta.copy(), nu.copy(), ua.copy(), uc, vw, 0.05, n_rep, 0)}
     for name in ("s-surface", "pid", "pvs"):
         ctrl = make_controller(name, batch=batch)
-        eta, nu, ua = (np.ascontiguousarray(a) for a in (state.eta, state.nu, state.u_actual))
         cmd = np.empty((batch, 3))
-        rate = best_rate(lambda c=ctrl, e=eta, v=nu, a=ua, o=cmd: _law_loop(
-            c.law, c._cp, c.state.data, e, v, a, ref, vw, 0.05, o, n_rep), batch * n_rep, s)
-        out.append(record(f"controller_law_{name}", batch=batch, backend="numba",
-                          vehicle_substeps_per_s=rate, threads=1,
-                          ns_per_vehicle_substep=1e9 / rate))
-    return out
+        fns[f"controller_law_{name}"] = lambda c=ctrl, o=cmd: _law_loop(
+            c.law, c._cp, c.state.data, eta, nu, ua, ref, vw, 0.05, o, n_rep)
+    rates = best_rates(fns, batch * n_rep, s, rounds=1 if s.quick else 3)
+    dyn = rates["dynamics_serial"]
+    return [record(case, batch=batch, backend="numba", vehicle_substeps_per_s=rate, threads=1,
+                   ns_per_vehicle_substep=1e9 / rate, cost_vs_dynamics=dyn / rate)
+            for case, rate in rates.items()]
 
 
 def bench_sim(quick: bool = False) -> list[dict[str, Any]]:

@@ -36,6 +36,18 @@ def test_pettingzoo_parallel_api(cls: type) -> None:
     parallel_api_test(cls(**SHORT), num_cycles=20)
 
 
+def test_pettingzoo_state_is_the_agents_observations() -> None:
+    env = DataCollectionParallelEnv(n_auvs=3, **SHORT)
+    with pytest.raises(ConfigError, match="reset"):
+        env.state()
+    obs, _ = env.reset(seed=3)
+    for _ in range(2):
+        st = env.state()
+        assert st.shape == env.state_space.shape and env.state_space.contains(st)
+        assert np.array_equal(st, np.concatenate([obs[a] for a in env.possible_agents]))
+        obs, *_ = env.step({a: env.action_space(a).sample() for a in env.agents})
+
+
 def test_registered_with_vector_entry_point() -> None:
     for env_id in IDS:
         spec = gym.spec(env_id)

@@ -86,7 +86,7 @@ def test_reward_terms_by_hand() -> None:
     target = np.array([[100.0, 150.0, 20.0]])
     # AUV 0: 20 m from the target, AUV 1: 45 m from it and 2 m from obstacle 0's surface
     obs = CFG.obstacles[0]
-    p = np.array([[[120.0, 150.0, 20.0], [obs.x_m - obs.radius_m - 2.0, obs.y_m, 20.0]]])
+    p = np.array([[[120.0, 150.0, 20.0], [obs.north - obs.radius - 2.0, obs.east, 20.0]]])
     d1 = float(np.linalg.norm(p[0, 1] - target[0]))
     seabed = np.array([[45.0, 45.0]])
     terms = tt.reward_terms(CFG, target, p, seabed, np.array([[100.0, 50.0]]))
@@ -140,7 +140,7 @@ def test_metrics() -> None:
 def test_metrics_collisions_obstacle_and_seabed() -> None:
     k = CFG.n_substeps
     obs = CFG.obstacles[1]
-    end = np.array([[[obs.x_m, obs.y_m, 20.0], [10.0, 10.0, 20.0]]])
+    end = np.array([[[obs.north, obs.east, 20.0], [10.0, 10.0, 20.0]]])
     alt = np.full((1, 2, k), 25.0)
     alt[0, 1, 3] = 0.5
     m = tt.update_metrics(
@@ -158,8 +158,8 @@ def test_metrics_collisions_obstacle_and_seabed() -> None:
         ({"weights": {"tracking": -1.0}}, "weights.tracking"),
         ({"weights": {"connectivity": -0.5}}, "weights.connectivity"),
         ({"target_speed_min_mps": 2.0, "target_speed_max_mps": 1.0}, "target_speed_max_mps"),
-        ({"obstacles": [{"x_m": 400, "y_m": 10, "radius_m": 5}]}, "obstacles"),
-        ({"obstacles": [{"x_m": 40, "y_m": 10, "radius_m": 0}]}, "obstacles.0.radius_m"),
+        ({"obstacles": [{"north": 400, "east": 10, "radius": 5}]}, "obstacles"),
+        ({"obstacles": [{"north": 40, "east": 10, "radius": 0}]}, "obstacles.0.radius"),
     ],
 )
 def test_invalid_configs_name_the_field(data: dict, field: str) -> None:

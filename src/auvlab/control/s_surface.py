@@ -72,6 +72,7 @@ from auvlab.control.base import (
     water_in_body_trig,
     wrap_angle,
 )
+from auvlab.sim.polytrig import sincos_poly
 
 __all__ = [
     "SChannel",
@@ -138,11 +139,12 @@ class SSurfaceConfig(StrictModel):
     model: NominalModel = NominalModel()
 
 
-# packed gains (CP_STHMAX = sin(theta_max), precomputed for the depth loop)
-(CP_Z1Y, CP_Z2Y, CP_ESY, CP_EDSY, CP_Z1P, CP_Z2P, CP_ESP, CP_EDSP, CP_RMAX, CP_TPSI, CP_EPSIMAX,
- CP_TF, CP_LA, CP_THMAX, CP_FF, CP_DU, CP_DMAX, CP_NMAX, CP_NRATE, CP_RHO, CP_AFIN, CP_CLR,
- CP_CLS, CP_XFIN, CP_BG, CP_NR, CP_NRR, CP_UMIN, CP_CFULL, CP_TADCP, CP_NRU, CP_STHMAX,
- N_CP) = range(33)
+# packed gains: the law multiplies, so every divisor is packed as its reciprocal (CP_I*), and
+# CP_STHMAX = sin(theta_max) is precomputed for the depth loop
+(CP_Z1Y, CP_Z2Y, CP_IESY, CP_IEDSY, CP_Z1P, CP_Z2P, CP_IESP, CP_IEDSP, CP_RMAX, CP_ITPSI,
+ CP_EPSIMAX, CP_ITF, CP_LA, CP_THMAX, CP_FF, CP_DU, CP_DMAX, CP_NMAX, CP_NRATE, CP_QFIN,
+ CP_IRUD, CP_ISTERN, CP_BG, CP_NR, CP_NRR, CP_UMIN, CP_CFULL, CP_ITADCP, CP_NRU, CP_STHMAX,
+ N_CP) = range(31)
 # state; CS_X_* / CS_E_* memoise the filters' exp(-dt / T) (see base.exp_stale)
 (CS_INIT, CS_PSI_D, CS_TH_X, CS_N, CS_VN, CS_VE, CS_VD, CS_X_ADCP, CS_E_ADCP, CS_X_TF, CS_E_TF,
  N_CS) = range(12)
@@ -151,28 +153,37 @@ class SSurfaceConfig(StrictModel):
 def _pack(cfg: SSurfaceConfig) -> np.ndarray:
     cp = np.zeros(N_CP, dtype=np.float64)
     y, p, m = cfg.yaw, cfg.pitch, cfg.model
-    cp[[CP_Z1Y, CP_Z2Y, CP_ESY, CP_EDSY]] = y.zeta1, y.zeta2, y.e_scale, y.e_dot_scale
-    cp[[CP_Z1P, CP_Z2P, CP_ESP, CP_EDSP]] = p.zeta1, p.zeta2, p.e_scale, p.e_dot_scale
-    cp[CP_RMAX], cp[CP_TPSI], cp[CP_EPSIMAX] = cfg.r_max, cfg.heading_time_constant, cfg.e_psi_max
-    cp[CP_TF], cp[CP_LA], cp[CP_THMAX] = cfg.derivative_time_constant, cfg.lookahead, cfg.theta_max
+    cp[[CP_Z1Y, CP_Z2Y, CP_IESY, CP_IEDSY]] = y.zeta1, y.zeta2, 1 / y.e_scale, 1 / y.e_dot_scale
+    cp[[CP_Z1P, CP_Z2P, CP_IESP, CP_IEDSP]] = p.zeta1, p.zeta2, 1 / p.e_scale, 1 / p.e_dot_scale
+    cp[CP_RMAX], cp[CP_ITPSI] = cfg.r_max, 1 / cfg.heading_time_constant
+    cp[CP_EPSIMAX] = cfg.e_psi_max
+    cp[CP_ITF] = 1 / cfg.derivative_time_constant
+    cp[CP_LA], cp[CP_THMAX] = cfg.lookahead, cfg.theta_max
     cp[CP_FF], cp[CP_DU] = float(cfg.feedforward), float(cfg.delta_u)
-    cp[CP_DMAX], cp[CP_NMAX] = cfg.actuators.delta_max, cfg.actuators.n_max
+    d_max = cfg.actuators.delta_max
+    cp[CP_DMAX], cp[CP_NMAX] = d_max, cfg.actuators.n_max
     cp[CP_NRATE] = cfg.propeller.rpm_rate_max
-    cp[[CP_RHO, CP_AFIN, CP_CLR, CP_CLS, CP_XFIN]] = (
-        m.rho, m.fin_area, m.cl_rudder, m.cl_stern, m.x_fin)
+    # fin moment per dynamic pressure x_fin (1/2) rho A_fin, and 1 / (CL delta_max) per channel
+    cp[CP_QFIN] = 0.5 * m.rho * m.fin_area * m.x_fin
+    cp[CP_IRUD], cp[CP_ISTERN] = 1 / (m.cl_rudder * d_max), 1 / (m.cl_stern * d_max)
     cp[[CP_BG, CP_NR, CP_NRR, CP_UMIN]] = (
         m.bg_moment, m.yaw_damping, m.yaw_quadratic_damping, m.u_min)
     cp[CP_CFULL] = float(m.current_frame == "full")
-    cp[CP_TADCP] = cfg.adcp_time_constant
+    cp[CP_ITADCP] = 1 / cfg.adcp_time_constant
     cp[CP_NRU] = m.yaw_damping_per_speed
     cp[CP_STHMAX] = math.sin(cfg.theta_max)  # libm's sin, as math.sin in the law
     return cp
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def s_surface(zeta1: float, zeta2: float, e: float, e_dot: float) -> float:
-    """Paper Eq. (8) without Delta-u: 2/(1+exp(-zeta1 e - zeta2 e_dot)) - 1 = tanh((.)/2)."""
-    return math.tanh(0.5 * (zeta1 * e + zeta2 * e_dot))
+    """Paper Eq. (8) without Delta-u: 2/(1+exp(-zeta1 e - zeta2 e_dot)) - 1 (= tanh((.)/2)).
+
+    Evaluated as written: one exp is ~5x cheaper than libm's tanh, and the result differs from
+    tanh by < 2e-16 absolute (the cancellation near 0 is absolute, not relative, error). exp
+    overflows to inf for a very negative argument, giving exactly -1; NaN stays NaN.
+    """
+    return 2.0 / (1.0 + math.exp(-(zeta1 * e + zeta2 * e_dot))) - 1.0
 
 
 # Why the laws look the way they do (the same in pid_law and pvs_law), for speed - a law runs
@@ -186,8 +197,14 @@ def s_surface(zeta1: float, zeta2: float, e: float, e_dot: float) -> float:
 # * error_model="numpy": a float division by zero gives inf instead of raising. Every divisor is
 #   a validated positive gain, a floored speed or the cos(theta) floor, so no result changes; it
 #   removes the zero checks and their raise paths, which also kept reference counts alive.
-# * the attitude's sines and cosines are computed once and passed to the ``*_trig`` helpers.
-@njit(cache=True, error_model="numpy")
+# The last two points are the S-surface law's own (PID and PVS cost ~0.2x a sub-step already):
+# * the attitude's sines and cosines are computed once, by the inline polynomial of
+#   :mod:`auvlab.sim.polytrig` (libm's sin and cos are calls, ~17 ns each for an angle away from
+#   0), and passed to the ``*_trig`` helpers; sin(theta_d) in depth mode is the asin argument.
+# * every divisor that is a gain is packed as its reciprocal, and fastmath 'contract' (FMA
+#   formation only: no reassociation, NaN and inf propagate) fuses the multiply-adds; together
+#   with the polynomial trig this cut the S-surface law from ~0.7x to ~0.5x a vehicle sub-step.
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-untyped-def]
     """One control step of the S-surface controller for one vehicle (paper Eq. (8)).
 
@@ -203,14 +220,13 @@ def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignor
         uc_out: (3,) output, commanded [rudder rad, stern plane rad, rpm].
     """
     # ---- read: gains, inputs and state into locals, before any branch ----
-    (z1y, z2y, esy, edsy, z1p, z2p, esp, edsp, r_max, t_psi, e_psi_max, tf, la, th_max, ff, du,
-     d_max, n_max, n_rate, rho, a_fin, cl_r, cl_s, x_fin, bg, n_r, n_rr, u_min, c_full, t_adcp,
-     n_ru, s_max) = (cp[CP_Z1Y], cp[CP_Z2Y], cp[CP_ESY], cp[CP_EDSY], cp[CP_Z1P], cp[CP_Z2P],
-              cp[CP_ESP], cp[CP_EDSP], cp[CP_RMAX], cp[CP_TPSI], cp[CP_EPSIMAX], cp[CP_TF],
-              cp[CP_LA], cp[CP_THMAX], cp[CP_FF], cp[CP_DU], cp[CP_DMAX], cp[CP_NMAX],
-              cp[CP_NRATE], cp[CP_RHO], cp[CP_AFIN], cp[CP_CLR], cp[CP_CLS], cp[CP_XFIN],
-              cp[CP_BG], cp[CP_NR], cp[CP_NRR], cp[CP_UMIN], cp[CP_CFULL], cp[CP_TADCP],
-              cp[CP_NRU], cp[CP_STHMAX])
+    (z1y, z2y, iesy, iedsy, z1p, z2p, iesp, iedsp, r_max, itpsi, e_psi_max, itf, la, th_max, ff,
+     du, d_max, n_max, n_rate, q_fin, irud, istern, bg, n_r, n_rr, u_min, c_full, itadcp, n_ru,
+     s_max) = (cp[CP_Z1Y], cp[CP_Z2Y], cp[CP_IESY], cp[CP_IEDSY], cp[CP_Z1P], cp[CP_Z2P],
+               cp[CP_IESP], cp[CP_IEDSP], cp[CP_RMAX], cp[CP_ITPSI], cp[CP_EPSIMAX], cp[CP_ITF],
+               cp[CP_LA], cp[CP_THMAX], cp[CP_FF], cp[CP_DU], cp[CP_DMAX], cp[CP_NMAX],
+               cp[CP_NRATE], cp[CP_QFIN], cp[CP_IRUD], cp[CP_ISTERN], cp[CP_BG], cp[CP_NR],
+               cp[CP_NRR], cp[CP_UMIN], cp[CP_CFULL], cp[CP_ITADCP], cp[CP_NRU], cp[CP_STHMAX])
     z, phi, theta, psi = eta[2], eta[3], eta[4], eta[5]
     u, v, w, q, r = nu[0], nu[1], nu[2], nu[4], nu[5]
     n_actual = ua[2]
@@ -229,13 +245,13 @@ def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignor
         n_c = n_actual
         vn, ve, vd = vw_n, vw_e, vw_d
     # attitude trigonometry once (current rotation, Euler rates, depth rate of the current)
-    cphi, sphi = math.cos(phi), math.sin(phi)
-    cth, sth = math.cos(theta), math.sin(theta)
+    sphi, cphi = sincos_poly(phi)
+    sth, cth = sincos_poly(theta)
     # current in body axes (Fossen 2021 Eq. 10.7), only if Delta-u may use the ADCP; the ADCP
     # reading is low-pass filtered first (exact first-order discretisation)
     uc = vc = wc = 0.0
     if du > 0.5:
-        x = -dt / t_adcp
+        x = -dt * itadcp
         if exp_stale(x, x_adcp, e_adcp):
             x_adcp, e_adcp = x, math.exp(x)
             cs[CS_X_ADCP], cs[CS_E_ADCP] = x_adcp, e_adcp  # here, not at the end: exp_stale
@@ -243,46 +259,49 @@ def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignor
         vn += a * (vw_n - vn)
         ve += a * (vw_e - ve)
         vd += a * (vw_d - vd)
-        uc, vc, wc = water_in_body_trig(cphi, sphi, cth, sth, math.cos(psi), math.sin(psi),
-                                        vn, ve, vd, c_full > 0.5)
+        spsi, cpsi = sincos_poly(psi)
+        uc, vc, wc = water_in_body_trig(cphi, sphi, cth, sth, cpsi, spsi, vn, ve, vd,
+                                        c_full > 0.5)
     ur, vr, wr = u - uc, v - vc, w - wc
     umin2 = u_min * u_min
     uh2 = ur * ur + vr * vr  # horizontal relative speed squared (reused by u_h and U_r)
-    q_h = 0.5 * rho * max(uh2, umin2) * a_fin * x_fin
-    q_v = 0.5 * rho * max(ur * ur + wr * wr, umin2) * a_fin * x_fin
+    q_h = q_fin * max(uh2, umin2)
+    q_v = q_fin * max(ur * ur + wr * wr, umin2)
     theta_dot, psi_dot = euler_rates_trig(cphi, sphi, cth, q, r)
 
     # ---- yaw channel: heading reference psi_d integrated from the rate reference ----
     if heading_mode:
-        r_d = clip(ref_psi_dot + wrap_angle(ref_psi - psi_d) / t_psi, -r_max, r_max)
+        r_d = clip(ref_psi_dot + wrap_angle(ref_psi - psi_d) * itpsi, -r_max, r_max)
     else:
         r_d = clip(ref_psi_dot, -r_max, r_max)
     e_psi, psi_d = integrate_heading(psi_d, psi, r_d, e_psi_max, dt)
-    u_yaw = s_surface(z1y, z2y, e_psi / esy, (r_d - psi_dot) / edsy)
+    u_yaw = s_surface(z1y, z2y, e_psi * iesy, (r_d - psi_dot) * iedsy)
     if ff > 0.5:
         u_h = math.sqrt(max(uh2, umin2))
         n_need = (n_r + n_ru * u_h) * r_d + n_rr * r_d * abs(r_d)
-        u_yaw += n_need / (q_h * cl_r) / d_max
+        u_yaw += n_need * irud / q_h
     rudder = d_max * clip(u_yaw, -1.0, 1.0)
 
     # ---- pitch channel (depth outer loop in depth mode) ----
     if depth_mode:
-        u_r = math.sqrt(max(uh2 + wr * wr, umin2))
+        iu_r = 1.0 / math.sqrt(max(uh2 + wr * wr, umin2))  # 1 / U_r
         e_z = ref_z - z
-        s_gamma = ref_z_dot / u_r + e_z / math.sqrt(e_z * e_z + la * la)
+        s_gamma = ref_z_dot * iu_r + e_z / math.sqrt(e_z * e_z + la * la)
         # depth rate the current adds: z row of J_1(Theta) nu_c (Fossen 2021 Eq. 2.18)
         zdot_c = depth_rate_trig(cphi, sphi, cth, sth, uc, vc, wc)
-        theta_d = -math.asin(clip(s_gamma - zdot_c / u_r, -s_max, s_max))
+        s_theta_d = -clip(s_gamma - zdot_c * iu_r, -s_max, s_max)  # sin(theta_d), exactly
+        theta_d = math.asin(s_theta_d)
     else:
         theta_d = clip(ref_theta, -th_max, th_max)
-    theta_dot_d = (theta_d - th_x) / tf
-    u_pitch = s_surface(z1p, z2p, (theta_d - theta) / esp, (theta_dot_d - theta_dot) / edsp)
+        s_theta_d = sincos_poly(theta_d)[0]
+    theta_dot_d = (theta_d - th_x) * itf
+    u_pitch = s_surface(z1p, z2p, (theta_d - theta) * iesp, (theta_dot_d - theta_dot) * iedsp)
     if ff > 0.5:
-        u_pitch += bg * math.sin(theta_d) / (q_v * cl_s) / d_max
+        u_pitch += bg * s_theta_d * istern / q_v
     # positive stern plane gives a nose-down moment: a nose-up demand is a negative deflection
     stern = -d_max * clip(u_pitch, -1.0, 1.0)
     # exact discretisation of x_dot = (theta_d - x) / tf (stable for any dt)
-    x = -dt / tf
+    x = -dt * itf
     if exp_stale(x, x_tf, e_tf):
         x_tf, e_tf = x, math.exp(x)
         cs[CS_X_TF], cs[CS_E_TF] = x_tf, e_tf  # here, not at the end: see exp_stale

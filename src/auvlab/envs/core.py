@@ -838,8 +838,7 @@ class TargetTrackingCore(BatchedCore):
             update={"size_n": self.cfg.region_x_m, "size_e": self.cfg.region_y_m})
 
     def _obstacle_configs(self) -> tuple[CylinderConfig, ...]:
-        return tuple(CylinderConfig(north=c.x_m, east=c.y_m, radius=c.radius_m)
-                     for c in self.cfg.obstacles)
+        return tuple(self.cfg.obstacles)
 
     def _area(self) -> tuple[float, float]:
         return float(self.cfg.region_x_m), float(self.cfg.region_y_m)

@@ -51,6 +51,10 @@ class AuvlabParallelEnv(ParallelEnv[str, NDArray[np.float32], NDArray[np.float32
         self.agents: list[str] = []
         self._obs_space = spaces.Box(-1.0, 1.0, (self.core.obs_dim,), np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
+        #: PettingZoo's global state: every AUV's observation, concatenated in agent order.
+        self.state_space = spaces.Box(-1.0, 1.0, (self.core.n_auvs * self.core.obs_dim,),
+                                      np.float32)
+        self._last_obs: NDArray[np.float32] | None = None
         self._np_random: np.random.Generator | None = None
 
     @functools.cache  # noqa: B019 - PettingZoo's documented idiom
@@ -70,6 +74,7 @@ class AuvlabParallelEnv(ParallelEnv[str, NDArray[np.float32], NDArray[np.float32
         if seed is not None or self._np_random is None:
             self._np_random, _ = seeding.np_random(seed)
         obs = self.core.reset([0], [self._np_random])[0]
+        self._last_obs = obs
         self.agents = list(self.possible_agents)
         return ({a: obs[i] for i, a in enumerate(self.agents)},
                 {a: {"time_s": 0.0} for a in self.agents})
@@ -86,6 +91,7 @@ class AuvlabParallelEnv(ParallelEnv[str, NDArray[np.float32], NDArray[np.float32
                 act[0, i] = np.asarray(actions[a], dtype=np.float64).reshape(3)
         r = self.core.step(act)
         info = _first(r.info)
+        self._last_obs = r.obs[0]
         term, trunc = bool(r.terminated[0]), bool(r.truncated[0])
         obs, rew, terms, truncs, infos = {}, {}, {}, {}, {}
         for a in self.agents:
@@ -116,8 +122,14 @@ class AuvlabParallelEnv(ParallelEnv[str, NDArray[np.float32], NDArray[np.float32
         """Nothing to release."""
 
     def state(self) -> NDArray[np.float32]:
-        """Global state: every AUV's observation concatenated, (N D,)."""
-        raise NotImplementedError
+        """Global state: every AUV's latest observation concatenated in agent order, (N D,).
+
+        What a centralised critic (MADDPG, MAPPO) reads; it stays the final observations after
+        the episode ends, until the next reset.
+        """
+        if self._last_obs is None:
+            raise ConfigError("reset", "no state before the first reset()")
+        return np.asarray(self._last_obs, dtype=np.float32).reshape(-1)
 
 
 class DataCollectionParallelEnv(AuvlabParallelEnv):

@@ -32,6 +32,7 @@ from pydantic import Field, ValidationInfo, field_validator
 
 from auvlab.config import StrictModel
 from auvlab.sim.gnc import ssa
+from auvlab.sim.terrain import CylinderConfig
 from auvlab.tasks.energy import EnergyParams
 from auvlab.tasks.metrics import (
     CommonMetrics,
@@ -51,7 +52,6 @@ from auvlab.tasks.rewards import (
 )
 
 __all__ = [
-    "Cylinder",
     "TrackingRewardWeights",
     "TargetTrackingConfig",
     "TargetState",
@@ -70,18 +70,10 @@ __all__ = [
     "summary",
 ]
 
-class Cylinder(StrictModel):
-    """A vertical cylindrical obstacle from the seabed through the surface."""
-
-    x_m: float = Field(description="centre north [m]")
-    y_m: float = Field(description="centre east [m]")
-    radius_m: float = Field(gt=0.0, description="radius [m]")
-
-
 _DEFAULT_OBSTACLES = (
-    Cylinder(x_m=110.0, y_m=90.0, radius_m=10.0),
-    Cylinder(x_m=180.0, y_m=200.0, radius_m=12.0),
-    Cylinder(x_m=260.0, y_m=110.0, radius_m=8.0),
+    CylinderConfig(north=110.0, east=90.0, radius=10.0),
+    CylinderConfig(north=180.0, east=200.0, radius=12.0),
+    CylinderConfig(north=260.0, east=110.0, radius=8.0),
 )
 
 
@@ -128,7 +120,7 @@ class TargetTrackingConfig(StrictModel):
         3.0, ge=0.0, description="hard minimum target-obstacle gap [m]"
     )
     target_avoid_gain: float = Field(1.0, gt=0.0, description="k of the avoidance turn [1/s]")
-    obstacles: tuple[Cylinder, ...] = Field(_DEFAULT_OBSTACLES)
+    obstacles: tuple[CylinderConfig, ...] = Field(_DEFAULT_OBSTACLES)
     tracking_range_m: float = Field(30.0, gt=0.0, description="keep the target this close [m]")
     comm_range_m: float = Field(100.0, gt=0.0, description="AUV-AUV acoustic link range [m]")
     safe_distance_m: float = Field(10.0, gt=0.0, description="inter-AUV penalty distance [m]")
@@ -174,10 +166,10 @@ class TargetTrackingConfig(StrictModel):
 
     @field_validator("obstacles")
     @classmethod
-    def _obstacles_inside(cls, v: tuple[Cylinder, ...], info: ValidationInfo) -> tuple:
+    def _obstacles_inside(cls, v: tuple[CylinderConfig, ...], info: ValidationInfo) -> tuple:
         ax, ay = info.data.get("region_x_m"), info.data.get("region_y_m")
         for k, c in enumerate(v):
-            if ax is not None and ay is not None and not (0 < c.x_m < ax and 0 < c.y_m < ay):
+            if ax is not None and ay is not None and not (0 < c.north < ax and 0 < c.east < ay):
                 raise ValueError(f"obstacle {k} centre lies outside the region")
         return v
 
@@ -201,7 +193,7 @@ class TargetTrackingConfig(StrictModel):
 
     def obstacle_array(self) -> NDArray[np.float64]:
         """(n_obstacles, 3) rows ``[x, y, radius]`` [m]."""
-        return np.array([[c.x_m, c.y_m, c.radius_m] for c in self.obstacles]).reshape(-1, 3)
+        return np.array([[c.north, c.east, c.radius] for c in self.obstacles]).reshape(-1, 3)
 
 
 @dataclass(frozen=True, slots=True)

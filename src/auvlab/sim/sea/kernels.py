@@ -32,17 +32,17 @@ Packed layout (``sea``, 1-D float64, built by :func:`pack_sea`; ``n`` wave compo
 The depth factor of paper Eq. (5) is rewritten without overflow as
 ``cosh(k(h-z))/sinh(kh) = (e^{-kz} + e^{-2kh} e^{kz}) / (1 - e^{-2kh})`` (z positive down,
 clamped to [0, h]), so one exponential per component suffices. The component loop is written so
-that LLVM vectorises it (AVX2/AVX-512): cos and exp are branch-free polynomials (``_cos``,
-``_exp_neg``) accurate to a few ulp after range reduction, because libm calls block
-vectorisation.
+that LLVM vectorises it (AVX2/AVX-512): cos and exp are branch-free polynomials (``cos_poly``,
+``exp_neg_poly``) accurate to a few ulp after range reduction, because libm calls block
+vectorisation (:mod:`auvlab.sim.polytrig`).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit, prange
+
+from auvlab.sim.polytrig import cos_poly, exp_neg_poly
 
 __all__ = [
     "HEADER",
@@ -68,77 +68,13 @@ ROW_KX, ROW_KY, ROW_W, ROW_PH, ROW_AN, ROW_AE, ROW_Q, ROW_K = range(N_ROWS)
 LAYOUT_VERSION = 1.0
 
 # Fast-math flags that allow the component sum to be reordered (vectorised) and FMAs formed;
-# no 'nnan'/'ninf', so NaN and inf still propagate honestly.
+# no 'nnan'/'ninf', so NaN and inf still propagate honestly. The polynomials of
+# :mod:`auvlab.sim.polytrig` are inlined at numba-IR level, so these flags apply to them here.
 _FM = {"reassoc", "contract", "nsz", "arcp"}
 
-_TWO_PI = 2.0 * math.pi
-_INV_TWO_PI = 1.0 / (2.0 * math.pi)
-_TWO_PI_LO = 2.4492935982947064e-16  # 2*pi - float(2*pi)
-# exp(-u) is evaluated as (exp(-u/2^S))^(2^S); u is clamped to [0, _U_MAX]. Beyond _U_MAX the
-# depth factor is below 2e-17 of its surface value, so clamping changes nothing measurable.
+# exp(-u) is evaluated on u clamped to [0, _U_MAX]. Beyond _U_MAX the depth factor is below
+# 2e-17 of its surface value, so clamping changes nothing measurable.
 _U_MAX = 40.0
-_EXP_SHIFT = 1.0 / 64.0
-
-
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
-def _cos(x: float) -> float:
-    """cos(x) without libm: reduce to r in [-pi, pi], then cos r = 1 - 2 sin^2(r/2).
-
-    sin on [-pi/2, pi/2] by its Taylor series to degree 23 (truncation < 2e-18). Absolute error
-    1e-15 for |x| < 10 rad, growing like ulp(x) from the reduction (9e-13 at |x| = 1e4 rad;
-    under 'reassoc' LLVM may fold the low-order 2 pi correction), which is the rounding a
-    float64 phase of that size carries anyway.
-    """
-    n = np.floor(x * _INV_TWO_PI + 0.5)
-    r = (x - n * _TWO_PI) - n * _TWO_PI_LO
-    s = 0.5 * r
-    s2 = s * s
-    p = -3.868170170630684e-23  # -1/23!
-    p = p * s2 + 1.9572941063391263e-20  # 1/21!
-    p = p * s2 - 8.22063524662433e-18  # -1/19!
-    p = p * s2 + 2.8114572543455206e-15  # 1/17!
-    p = p * s2 - 7.647163731819816e-13  # -1/15!
-    p = p * s2 + 1.6059043836821613e-10  # 1/13!
-    p = p * s2 - 2.505210838544172e-08  # -1/11!
-    p = p * s2 + 2.7557319223985893e-06  # 1/9!
-    p = p * s2 - 0.0001984126984126984  # -1/7!
-    p = p * s2 + 0.008333333333333333  # 1/5!
-    p = p * s2 - 0.16666666666666666  # -1/3!
-    sn = s + s * s2 * p
-    return 1.0 - 2.0 * sn * sn
-
-
-@njit(cache=True, inline="always", fastmath=_FM, error_model="numpy")
-def _exp_neg(u: float) -> float:
-    """exp(-u) for u in [0, 40] without libm: Taylor of exp(-u/64) (degree 16), squared 6 times.
-
-    Relative error < ~1e-14 (64 x the error of the inner series).
-    """
-    v = u * _EXP_SHIFT
-    p = 4.779477332387385e-14  # 1/16!
-    p = -p * v + 7.647163731819816e-13  # 1/15!
-    p = -p * v + 1.1470745597729725e-11  # 1/14!
-    p = -p * v + 1.6059043836821613e-10  # 1/13!
-    p = -p * v + 2.08767569878681e-09  # 1/12!
-    p = -p * v + 2.505210838544172e-08  # 1/11!
-    p = -p * v + 2.755731922398589e-07  # 1/10!
-    p = -p * v + 2.7557319223985893e-06  # 1/9!
-    p = -p * v + 2.48015873015873e-05  # 1/8!
-    p = -p * v + 0.0001984126984126984  # 1/7!
-    p = -p * v + 0.001388888888888889  # 1/6!
-    p = -p * v + 0.008333333333333333  # 1/5!
-    p = -p * v + 0.041666666666666664  # 1/4!
-    p = -p * v + 0.16666666666666666  # 1/3!
-    p = -p * v + 0.5  # 1/2!
-    p = -p * v + 1.0
-    e = -p * v + 1.0
-    e = e * e
-    e = e * e
-    e = e * e
-    e = e * e
-    e = e * e
-    e = e * e
-    return e
 
 
 def pack_sea(
@@ -219,8 +155,8 @@ def water_velocity_point(
     vn = 0.0
     ve = 0.0
     for j in range(n):
-        e = _exp_neg(min(k[j] * zc, _U_MAX))
-        fc = (e + q[j] / e) * _cos(kx[j] * x + ky[j] * y - w[j] * t + phi[j])
+        e = exp_neg_poly(min(k[j] * zc, _U_MAX))
+        fc = (e + q[j] / e) * cos_poly(kx[j] * x + ky[j] * y - w[j] * t + phi[j])
         vn += an[j] * fc
         ve += ae[j] * fc
     frac = zc * sea[6]
