@@ -180,7 +180,8 @@ def s_surface(zeta1: float, zeta2: float, e: float, e_dot: float) -> float:
     """Paper Eq. (8) without Delta-u: 2/(1+exp(-zeta1 e - zeta2 e_dot)) - 1 (= tanh((.)/2)).
 
     Evaluated as written: one exp is ~5x cheaper than libm's tanh, and the result differs from
-    tanh by < 2e-16 absolute (the cancellation near 0 is absolute, not relative, error). exp
+    tanh by at most 2 ulp of 1 (4.5e-16) absolute (the cancellation near 0 is absolute, not
+    relative, error; tests/sim/test_polytrig.py). exp
     overflows to inf for a very negative argument, giving exactly -1; NaN stays NaN.
     """
     return 2.0 / (1.0 + math.exp(-(zeta1 * e + zeta2 * e_dot))) - 1.0
@@ -197,13 +198,14 @@ def s_surface(zeta1: float, zeta2: float, e: float, e_dot: float) -> float:
 # * error_model="numpy": a float division by zero gives inf instead of raising. Every divisor is
 #   a validated positive gain, a floored speed or the cos(theta) floor, so no result changes; it
 #   removes the zero checks and their raise paths, which also kept reference counts alive.
-# The last two points are the S-surface law's own (PID and PVS cost ~0.2x a sub-step already):
+# The last two points are the S-surface law's own (PID and PVS cost ~0.3x a sub-step already):
 # * the attitude's sines and cosines are computed once, by the inline polynomial of
 #   :mod:`auvlab.sim.polytrig` (libm's sin and cos are calls, ~17 ns each for an angle away from
 #   0), and passed to the ``*_trig`` helpers; sin(theta_d) in depth mode is the asin argument.
 # * every divisor that is a gain is packed as its reciprocal, and fastmath 'contract' (FMA
 #   formation only: no reassociation, NaN and inf propagate) fuses the multiply-adds; together
-#   with the polynomial trig this cut the S-surface law from ~0.7x to ~0.5x a vehicle sub-step.
+#   with the polynomial trig this cut the S-surface law from ~0.7x to ~0.55x a vehicle sub-step
+#   (``auvlab bench sim``, controller_cost records).
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-untyped-def]
     """One control step of the S-surface controller for one vehicle (paper Eq. (8)).

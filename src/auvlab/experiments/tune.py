@@ -447,13 +447,11 @@ class EvaluateStep:
     def __call__(self, params: Mapping[str, float], train: TrainResult, workdir: Path,
                  state: IterationState) -> Evaluation:
         from auvlab.envs.config import build_options
-        from auvlab.rl.batch import make_batch
         from auvlab.rl.evaluate import (
-            aggregate,
             atomic_write_text,
             load_run_policy,
             markdown_table,
-            run_episodes,
+            play_episodes,
         )
         from auvlab.viz.record import RECORD_FILENAME
 
@@ -462,12 +460,7 @@ class EvaluateStep:
         learners, cfg = load_run_policy(train.checkpoint)
         out = Path(workdir) / "eval"
         actor = _RecordingActor(learners)
-        batch = make_batch(cfg.resolved_env_id, self.episodes, cfg.n_auvs, **cfg.env_kwargs())
-        try:
-            rows, rec = run_episodes(actor, batch, self.seed, record=True)
-        finally:
-            batch.close()
-        mean, std = aggregate(rows)
+        rows, mean, std, rec = play_episodes(cfg, self.episodes, self.seed, actor, record=True)
         doc = {"policy": str(train.checkpoint), "controller": cfg.controller, "sea": cfg.sea,
                "seed": self.seed, "episodes": rows, "mean": mean, "std": std}
         atomic_write_text(out / "metrics.json", json.dumps(doc, indent=2))

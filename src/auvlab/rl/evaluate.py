@@ -38,6 +38,7 @@ __all__ = [
     "Actor",
     "RandomPolicy",
     "run_episodes",
+    "play_episodes",
     "aggregate",
     "markdown_table",
     "load_run_policy",
@@ -131,6 +132,38 @@ def run_episodes(learners: Actor, batch: AgentBatch, seed: int,
     return [r for r in rows if r is not None], rec
 
 
+def play_episodes(cfg: TrainConfig, episodes: int, seed: int, actor: Actor | None = None,
+                  record: bool = False) -> tuple[list[dict[str, float]], dict[str, float],
+                                                 dict[str, float], Any]:
+    """:func:`run_episodes` in a fresh batch of ``episodes`` environments of ``cfg``.
+
+    Args:
+        cfg: the environment (task, controller, sea, options) to play in.
+        episodes: number of episodes; episode i from seed ``seed + i``.
+        seed: seed of episode 0.
+        actor: the policy; None plays the task's scripted guidance
+            (:class:`~auvlab.rl.scripted.ScriptedGuidance`, which reads the batch's true state).
+        record: also return episode 0's EpisodeRecord.
+
+    Returns:
+        (per-episode rows, mean, std, the record or None); the batch is closed.
+    """
+    batch = make_batch(cfg.resolved_env_id, episodes, cfg.n_auvs, **cfg.env_kwargs())
+    try:
+        if actor is None:
+            from auvlab.rl.scripted import ScriptedGuidance, batch_core
+
+            core = batch_core(batch)
+            if core is None:
+                raise ConfigError("policy", f"no scripted guidance for {cfg.resolved_env_id}")
+            actor = ScriptedGuidance(core)
+        rows, rec = run_episodes(actor, batch, seed, record=record)
+    finally:
+        batch.close()
+    mean, std = aggregate(rows)
+    return rows, mean, std, rec
+
+
 def aggregate(episodes: Sequence[Mapping[str, float]]) -> tuple[dict[str, float],
                                                                dict[str, float]]:
     """Mean and (population) standard deviation of every metric over the episodes."""
@@ -222,9 +255,8 @@ def evaluate(
     if episodes < 1:
         raise ConfigError("episodes", f"must be >= 1, got {episodes}")
     p = Path(policy)
-    scripted = str(policy) in SCRIPTED_POLICIES
-    learners: Actor
-    if scripted:  # resolved below, once the environments exist
+    learners: Actor | None = None  # None: the scripted guidance, built with the environments
+    if str(policy) in SCRIPTED_POLICIES:
         cfg = TrainConfig(task=SCRIPTED_POLICIES[str(policy)], n_auvs=2)  # type: ignore[arg-type]
     elif p.exists():
         learners, cfg = load_run_policy(p)
@@ -233,18 +265,8 @@ def evaluate(
 
         learners, cfg = load_policy(str(policy), manifest=manifest)
     cfg = with_overrides(cfg, controller=controller, sea=sea, **dict(env_overrides or {}))
-    batch = make_batch(cfg.resolved_env_id, episodes, cfg.n_auvs, **cfg.env_kwargs())
-    if scripted:
-        from auvlab.rl.scripted import ScriptedGuidance, batch_core
-
-        core = batch_core(batch)
-        assert core is not None  # an auvlab task env
-        learners = ScriptedGuidance(core)
-    try:
-        rows, rec = run_episodes(learners, batch, seed, record=out_dir is not None)
-    finally:
-        batch.close()
-    mean, std = aggregate(rows)
+    rows, mean, std, rec = play_episodes(cfg, episodes, seed, learners,
+                                         record=out_dir is not None)
     doc: dict[str, Any] = {
         "policy": str(policy), "task": cfg.task if cfg.is_auvlab else cfg.resolved_env_id,
         "controller": cfg.controller, "sea": cfg.sea, "n_auvs": cfg.n_auvs, "seed": seed,

@@ -45,7 +45,7 @@ from pydantic import Field
 from auvlab.config import StrictModel, dump_toml, validate
 from auvlab.errors import ConfigError, DataFileError
 from auvlab.rl.agents import Learners, load_learners
-from auvlab.rl.config import TrainConfig, resolve
+from auvlab.rl.config import TrainConfig, resolve, with_overrides
 
 __all__ = [
     "MANIFEST_FORMAT",
@@ -197,24 +197,6 @@ def shipped_config(name: str, steps: int | None = None, seed: int = 0) -> TrainC
     raise ConfigError("policy", f"{name!r} is not <task>-<controller>-<sea>")
 
 
-def score(learners: Learners, cfg: TrainConfig, episodes: int, seed: int,
-          **overrides: Any) -> tuple[list[dict[str, float]], dict[str, float], dict[str, float]]:
-    """Deterministic evaluation of ``learners`` in ``cfg``'s environment (``overrides``:
-    TrainConfig fields such as ``episode_s``): (per-episode rows, mean, std)."""
-    from auvlab.rl.batch import make_batch
-    from auvlab.rl.config import with_overrides
-    from auvlab.rl.evaluate import aggregate, run_episodes
-
-    c = with_overrides(cfg, **overrides) if overrides else cfg
-    batch = make_batch(c.resolved_env_id, episodes, c.n_auvs, **c.env_kwargs())
-    try:
-        rows, _ = run_episodes(learners, batch, seed)
-    finally:
-        batch.close()
-    mean, std = aggregate(rows)
-    return rows, mean, std
-
-
 def _range(rows: list[dict[str, float]]) -> dict[str, tuple[float, float]]:
     return {k: (min(r[k] for r in rows), max(r[k] for r in rows)) for k in rows[0]}
 
@@ -253,7 +235,7 @@ def train_shipped(names: Sequence[str], out: str | Path, *, steps: int | None = 
         The manifest after the last update (entries for other names are kept).
     """
     from auvlab.rl.agents import save_actors
-    from auvlab.rl.evaluate import atomic_write_text
+    from auvlab.rl.evaluate import atomic_write_text, play_episodes
     from auvlab.rl.train import train, versions
 
     out = Path(out)
@@ -280,10 +262,10 @@ def train_shipped(names: Sequence[str], out: str | Path, *, steps: int | None = 
         save_actors(load_learners(best), dst)
         atomic_write_text(out / f"{name}.toml", dump_toml(cfg))
         shipped = load_learners(dst)  # score exactly what ships
-        rows, mean, std = score(shipped, cfg, EVAL_EPISODES, EVAL_SEED)
+        rows, mean, std, _ = play_episodes(cfg, EVAL_EPISODES, EVAL_SEED, shipped)
         q = dict(QUICK_EVAL)
-        q_rows, q_mean, _ = score(shipped, cfg, q["episodes"], q["seed"],
-                                  episode_s=q["episode_s"])
+        q_rows, q_mean, _, _ = play_episodes(with_overrides(cfg, episode_s=q["episode_s"]),
+                                             q["episodes"], q["seed"], shipped)
         entry = PolicyEntry(
             name=name, file=dst.name, task=cfg.task, controller=cfg.controller,
             sea=cfg.sea, n_auvs=cfg.n_auvs, seed=cfg.seed, steps=cfg.steps,
