@@ -240,8 +240,9 @@ def bench_train_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list of records.")] = False,
     quick: Annotated[bool, typer.Option(help="Short windows, no time-to-SSN run.")] = False,
 ) -> None:
-    """TD3 updates/s and samples/s (one thread), and wall time to reach SSN 10 (ES) for the
-    shipped recipe and for plain TD3 (up to 30 min each)."""
+    """TD3 updates/s (fused and SB3's Adam) and samples/s (one thread), the paper budget's
+    projected wall time, and wall time to reach SSN 10 (ES) for the shipped recipe and for
+    plain TD3 (up to 30 min each)."""
     from auvlab.rl.bench import bench_train
 
     _emit(bench_train(quick=quick), as_json, "auvlab bench train")

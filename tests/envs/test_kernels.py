@@ -3,33 +3,52 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from auvlab.control.closed_loop import run_closed_loop
 from auvlab.control.registry import make_controller
 from auvlab.envs.kernels import env_substeps, env_substeps_serial, sonar_ranges
 from auvlab.sim.sea.states import build_sea, sea_preset
 from auvlab.sim.sensors.sonar import Sonar, SonarConfig
-from auvlab.sim.terrain import CylinderConfig, TerrainConfig, make_bathymetry, make_obstacles
+from auvlab.sim.terrain import (
+    TRACKING_TERRAIN,
+    CylinderConfig,
+    TerrainConfig,
+    make_bathymetry,
+    make_obstacles,
+)
 from auvlab.sim.vehicle.params import Remus100Params
 from auvlab.sim.vehicle.remus100 import VehicleState
 
 
-def test_sonar_kernel_equals_numpy_sonar() -> None:
-    bathy = make_bathymetry(TerrainConfig())
+@pytest.mark.parametrize("terrain", ["data-collection", "tracking"])
+@pytest.mark.parametrize("step", [1.0, 0.3])
+def test_sonar_kernel_equals_numpy_sonar(terrain: str, step: float) -> None:
+    """The compiled march (which skips samples it can prove clear) finds the same echoes as the
+    numpy march: poses over and off the grid, at the shallowest node, steep attitudes, beams
+    looking up and down."""
+    from auvlab.envs.kernels import seabed_bounds
+
+    bathy = make_bathymetry(TerrainConfig() if terrain == "data-collection" else TRACKING_TERRAIN)
     cyl = make_obstacles((CylinderConfig(north=100.0, east=110.0, radius=8.0),))
-    sonar = Sonar(SonarConfig(noiseless=True))
+    sonar = Sonar(SonarConfig(noiseless=True, step=step,
+                              depression_deg=(-20.0, 0.0, 10.0, 30.0, 70.0)))
     rng = np.random.default_rng(0)
-    eta = np.zeros((40, 6))
-    eta[:, :2] = rng.uniform(60.0, 140.0, (40, 2))
-    eta[:, 2] = rng.uniform(5.0, 45.0, 40)
-    eta[:, 3:] = rng.uniform(-0.4, 0.4, (40, 3))
-    eta[:, 5] *= 8.0
+    n = 600
+    eta = np.zeros((n, 6))
+    eta[:, :2] = rng.uniform(-20.0, 320.0, (n, 2))
+    eta[:, 2] = rng.uniform(-2.0, 62.0, n)
+    eta[:, 3:5] = rng.uniform(-1.2, 1.2, (n, 2))
+    eta[:, 5] = rng.uniform(-4.0, 4.0, n)
+    eta[::7, 2] = bathy.depth.min() - 1e-12
     ref = sonar.ranges(eta, bathy, cyl)
     out = np.empty_like(ref)
     sonar_ranges(eta, sonar.beams, bathy.depth, bathy.x0, bathy.y0, bathy.dx, bathy.dy,
-                 cyl.center, cyl.radius, sonar.cfg.max_range, sonar.cfg.step, out)
+                 cyl.center, cyl.radius, sonar.cfg.max_range, sonar.cfg.step, out,
+                 seabed_bounds(bathy.depth, bathy.dx, bathy.dy))
     np.testing.assert_allclose(out, ref, rtol=0.0, atol=1e-6)
-    assert (ref < sonar.cfg.max_range).any() and (ref == sonar.cfg.max_range).any()
+    hit = ref < sonar.cfg.max_range
+    assert hit.any() and (~hit).any() and ((ref > 0.0) & hit).any()
 
 
 def test_env_kernel_equals_closed_loop_per_environment() -> None:
@@ -70,3 +89,35 @@ def test_env_kernel_equals_closed_loop_per_environment() -> None:
                                     noise=noise[rows])
             np.testing.assert_allclose(e[rows], st.eta, rtol=0, atol=1e-12)
             np.testing.assert_allclose(n[rows], st.nu, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("cls", ["data-collection", "target-tracking"])
+@pytest.mark.parametrize("noise", [True, False])
+def test_observation_kernel_equals_numpy_assembly(cls: str, noise: bool) -> None:
+    """The compiled Eq. (5) assembly equals its numpy reference on the same measurements (USBL
+    on, 3 AUVs, ES waves: every block, noise branch and other-AUV ordering is exercised)."""
+    from auvlab.envs.vector import DataCollectionVectorEnv, TargetTrackingVectorEnv
+
+    make = DataCollectionVectorEnv if cls == "data-collection" else TargetTrackingVectorEnv
+    env = make(num_envs=3, sea="es", n_auvs=3, usbl=True, noise=noise, episode_s=40.0)
+    core = env.core
+    pairs = []
+    fast = core._assemble_numba
+
+    def both(m):  # type: ignore[no-untyped-def]
+        a = fast(m)
+        pairs.append((a, core._assemble_numpy(m)))
+        return a
+
+    core._assemble_numba = both
+    env.reset(seed=4)
+    rng = np.random.default_rng(0)
+    for _ in range(12):
+        env.step(rng.uniform(-1.0, 1.0, (3, 9)))
+    assert len(pairs) >= 13
+    for a, b in pairs:
+        assert a.dtype == b.dtype == np.float32 and a.shape == b.shape
+        np.testing.assert_allclose(a, b, rtol=0.0, atol=2e-7)
+    core.observation_backend = "numpy"  # the reference really is what the env can run
+    obs, *_ = env.step(rng.uniform(-1.0, 1.0, (3, 9)))
+    assert np.isfinite(obs).all() and np.abs(obs).max() <= 1.0

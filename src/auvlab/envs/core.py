@@ -18,7 +18,10 @@ Every adapter (Gymnasium env, PettingZoo ``ParallelEnv``, native ``VectorEnv``) 
    broaching, :class:`Limits`); ``truncated`` at the episode length.
 5. **Observation** (paper Eq. (5), :mod:`auvlab.tasks.observation`) from the sensors: ADCP
    water velocity, depth sensor, IMU attitude and rates, sonar fan, USBL fixes (when ``usbl``)
-   from a USV that follows the AUVs; all noiseless when ``noise=False``.
+   from a USV that follows the AUVs; all noiseless when ``noise=False``. The noise is drawn
+   and the USBL fixes made here; the vector is assembled by the compiled
+   :func:`~auvlab.envs.kernels.assemble_observation` (``observation_backend = "numpy"`` runs
+   its reference, the :mod:`auvlab.tasks.observation` functions, instead).
 
 **Randomness.** Each environment of the batch owns one ``np.random.Generator`` and every draw
 for that environment (episode layout, sea phases, Poisson arrivals, target manoeuvres, sensor
@@ -42,9 +45,11 @@ from auvlab.control import base as cb
 from auvlab.control.registry import make_controller
 from auvlab.envs.config import EnvOptions
 from auvlab.envs.kernels import (
+    assemble_observation,
     env_substeps,
     env_substeps_serial,
     ideal_env_substeps,
+    seabed_bounds,
     sonar_ranges,
 )
 from auvlab.errors import ConfigError
@@ -96,6 +101,29 @@ class StepResult:
     terminated: NDArray[np.bool_]
     truncated: NDArray[np.bool_]
     info: dict[str, Any]
+
+
+@dataclass(frozen=True, slots=True)
+class _Measured:
+    """One observation's inputs, ``(R, N, ...)`` for R environments of N AUVs.
+
+    ``eta``/``nu`` true pose and body velocity; ``vw`` ADCP-measured NED water velocity; ``pos``
+    reported positions (USBL xy when enabled, measured depth); ``goal`` each AUV's reported
+    goal; ``ranges`` exact sonar ranges; ``task`` task features. Noise inputs (None when that
+    sensor is noiseless): ``att_rv`` attitude-noise rotation vectors [rad], ``gyro`` gyro bias
+    plus noise [rad/s], ``sonar_z`` standard normals of the range noise.
+    """
+
+    eta: F64
+    nu: F64
+    vw: F64
+    pos: F64
+    goal: F64
+    ranges: F64
+    task: F64
+    att_rv: F64 | None
+    gyro: F64 | None
+    sonar_z: F64 | None
 
 
 class _RowGenerators:
@@ -214,6 +242,12 @@ class BatchedCore:
         self.scales = options.scales.model_copy(
             update={"sonar_range_m": sensors.sonar.max_range})
         self.obs_dim = ob.observation_size(self.n_auvs, self.n_sonar, self.task_features_n)
+        sc = self.scales
+        self._scale_vec = np.array([sc.position_m, sc.current_mps, sc.depth_m,
+                                    sc.angular_rate_rps, sc.sonar_range_m])
+        self._seabed_bounds = seabed_bounds(self.bathy.depth, self.bathy.dx, self.bathy.dy)
+        #: "numba" (the compiled assembly) or "numpy" (its reference, for tests)
+        self.observation_backend = "numba"
         self.rngs: list[np.random.Generator] = [np.random.default_rng(0)] * self.n_envs
         self.record_env: int | None = 0 if self.n_envs == 1 else None
         self._alloc()
@@ -559,48 +593,84 @@ class BatchedCore:
         z_meas = pos[..., 2].copy()
         if need["depth"]:
             z_meas = z_meas + sn.depth.bias + sn.depth.noise_std * cut["depth"]
+        pos_rep = np.concatenate([pos_obs[..., :2], z_meas[..., None]], axis=-1)
+        att_rv = gyro = None
+        if need["att"]:
+            att_rv = np.deg2rad(sn.imu.attitude_noise_deg) * cut["att"].reshape(R, N, 3)
+            gyro = np.asarray(sn.imu.gyro_bias) + sn.imu.gyro_noise_std * cut["gyro"].reshape(
+                R, N, 3)
+        ranges = np.empty((R * N, S))
+        b = self.bathy
+        sonar_ranges(np.ascontiguousarray(eta.reshape(R * N, 6)), self.beams, b.depth, b.x0,
+                     b.y0, b.dx, b.dy, self.obstacles.center, self.obstacles.radius,
+                     sn.sonar.max_range, sn.sonar.step, ranges, self._seabed_bounds)
+        m = _Measured(eta=eta, nu=nu, vw=self.vw_obs[vidx].reshape(R, N, 3), pos=pos_rep,
+                      goal=np.broadcast_to(goal, (R, N, 3)), ranges=ranges.reshape(R, N, S),
+                      task=np.asarray(self._task_obs(rows, eta, events), dtype=np.float64),
+                      att_rv=att_rv, gyro=gyro,
+                      sonar_z=cut["sonar"].reshape(R, N, S) if need["sonar"] else None)
+        if self.observation_backend == "numpy":
+            return self._assemble_numpy(m)
+        return self._assemble_numba(m)
+
+    def _assemble_numba(self, m: _Measured) -> NDArray[np.float32]:
+        """Paper Eq. (5) from the measurements (compiled: :func:`~auvlab.envs.kernels.
+        assemble_observation`)."""
+        R, N, S = m.ranges.shape
+        B, sn = R * N, self.sensors
+
+        def flat(a: F64 | None, k: int) -> F64:
+            if a is None:
+                return np.zeros((0, k))
+            return np.ascontiguousarray(a, dtype=np.float64).reshape(B, k)
+
+        bias = np.zeros(3) if sn.adcp.noiseless else np.asarray(sn.adcp.bias, dtype=np.float64)
+        gyro = flat(m.gyro, 3) if m.gyro is not None else np.zeros((B, 3))
+        out = np.empty((B, self.obs_dim), dtype=np.float32)
+        b = self.bathy
+        assemble_observation(
+            flat(m.eta, 6), flat(m.nu, 6), flat(m.vw, 3), flat(m.pos, 3), flat(m.goal, 3),
+            flat(m.ranges, S), flat(m.task, m.task.shape[-1]), N, b.depth, b.x0, b.y0, b.dx,
+            b.dy, self._scale_vec, bias, flat(m.att_rv, 3), gyro, flat(m.sonar_z, S),
+            np.array([sn.sonar.noise_std, sn.sonar.noise_frac, sn.sonar.max_range]), out)
+        return out.reshape(R, N, self.obs_dim)
+
+    def _assemble_numpy(self, m: _Measured) -> NDArray[np.float32]:
+        """:meth:`_assemble_numba` with the numpy functions of :mod:`auvlab.tasks.observation`
+        (the reference; ``tests/envs/test_kernels.py`` holds the two equal)."""
+        sn, sc = self.sensors, self.scales
+        eta, pos_obs = m.eta, m.pos
         eta_obs = eta.copy()
-        eta_obs[..., :2] = pos_obs[..., :2]
-        eta_obs[..., 2] = z_meas
-        pos_obs = eta_obs[..., :3]
-        seabed = self.seabed(pos[..., :2])
-        vw = self.vw_obs[vidx].reshape(R, N, 3)
-        v_body = ob.to_body(eta, vw)
+        eta_obs[..., :3] = pos_obs
+        v_body = ob.to_body(eta, m.vw)
         if not sn.adcp.noiseless:
             v_body = v_body + np.asarray(sn.adcp.bias)
         q = euler_to_quaternion(eta[..., 3:6])
-        rates = nu.copy()
-        if need["att"]:
-            rv = np.deg2rad(sn.imu.attitude_noise_deg) * cut["att"].reshape(R, N, 3)
+        rates = m.nu.copy()
+        if m.att_rv is not None:
+            rv = m.att_rv
             ang = np.linalg.norm(rv, axis=-1, keepdims=True)
             axis = np.divide(rv, ang, out=np.zeros_like(rv), where=ang > 0)
             dq = np.concatenate([np.cos(0.5 * ang), axis * np.sin(0.5 * ang)], axis=-1)
             q = quaternion_multiply(q, dq)
             q = q / np.linalg.norm(q, axis=-1, keepdims=True)
             q = np.where(q[..., :1] < 0.0, -q, q)
-            rates[..., 3:6] += np.asarray(sn.imu.gyro_bias) + sn.imu.gyro_noise_std * cut[
-                "gyro"].reshape(R, N, 3)
-        ranges = np.empty((R * N, S))
-        e_c = np.ascontiguousarray(eta.reshape(R * N, 6))
-        b = self.bathy
-        sonar_ranges(e_c, self.beams, b.depth, b.x0, b.y0, b.dx, b.dy, self.obstacles.center,
-                     self.obstacles.radius, sn.sonar.max_range, sn.sonar.step, ranges)
-        ranges = ranges.reshape(R, N, S)
-        if need["sonar"]:
+        if m.gyro is not None:
+            rates[..., 3:6] += m.gyro
+        ranges = m.ranges
+        if m.sonar_z is not None:
             sd = np.hypot(sn.sonar.noise_std, sn.sonar.noise_frac * ranges)
-            noisy = np.clip(ranges + cut["sonar"].reshape(R, N, S) * sd, 0.0,
-                            sn.sonar.max_range)
+            noisy = np.clip(ranges + m.sonar_z * sd, 0.0, sn.sonar.max_range)
             ranges = np.where(ranges < sn.sonar.max_range, noisy, ranges)
-        sc = self.scales
         parts = [
-            ob.goal_offset(eta_obs, goal, sc),
+            ob.goal_offset(eta_obs, m.goal, sc),
             ob.water_velocity(eta, v_body, sc, "body"),
-            ob.depth_features(z_meas, seabed, sc),
+            ob.depth_features(pos_obs[..., 2], self.seabed(eta[..., :2]), sc),
             q,
             ob.angular_rates(rates, sc),
             ob.sonar_features(ranges, sc),
             ob.other_auvs(eta_obs, pos_obs, sc),
-            ob.task_features(self._task_obs(rows, eta, events)),
+            ob.task_features(m.task),
         ]
         obs = np.concatenate(parts, axis=-1)
         return np.clip(np.nan_to_num(obs), -1.0, 1.0).astype(np.float32)

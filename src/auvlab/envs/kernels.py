@@ -14,7 +14,16 @@ Both log the state after every sub-step (what the metrics need: positions, altit
 :func:`sonar_ranges` is :meth:`auvlab.sim.sensors.sonar.Sonar.ranges` compiled (same ray march,
 same 24 bisection steps, same bilinear seabed and cylinder intersection); the numpy version
 costs ~0.5 ms per vehicle, which alone would cap an environment at a few hundred steps per
-second. ``tests/envs/test_kernels.py`` holds the two equal.
+second. The compiled march also skips the samples it can prove clear of the seabed (from the
+grid's shallowest node and a bound on its slope, :func:`seabed_bounds`), which leaves every
+range unchanged and cut the sonar's share of a 256-environment step from ~8 ms to ~3 ms.
+
+:func:`assemble_observation` is paper Eq. (5) from the sensor readings in one pass (body-frame
+rotations, quaternion with IMU noise, scaling, other AUVs); its numpy reference is
+``BatchedCore._assemble_numpy``. Replacing ~30 small numpy calls per step, it made the single
+environment ~1.4x faster.
+
+``tests/envs/test_kernels.py`` holds each kernel equal to its numpy reference.
 """
 
 from __future__ import annotations
@@ -34,6 +43,8 @@ __all__ = [
     "ideal_env_substeps",
     "sonar_ranges",
     "bilinear_depth",
+    "seabed_bounds",
+    "assemble_observation",
 ]
 
 
@@ -187,7 +198,8 @@ def _ray_cylinders(ox, oy, dxr, dyr, centers, radii, max_range):  # type: ignore
     return out
 
 
-def sonar_ranges(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step, out):  # type: ignore[no-untyped-def]
+def sonar_ranges(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step, out,  # type: ignore[no-untyped-def]
+                 bounds=None):
     """Exact sonar ranges of a batch, as :meth:`auvlab.sim.sensors.sonar.Sonar.ranges`.
 
     Args:
@@ -197,14 +209,40 @@ def sonar_ranges(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, s
         centers: (M, 2) cylinder axes [m]; radii: (M,) [m].
         max_range: range reported for no echo [m]; step: ray-march step [m].
         out: (B, n_beams) ranges [m], written.
+        bounds: :func:`seabed_bounds` of ``depth`` (computed when None; pass it to save the
+            scan of the grid).
     """
+    d_min, slope = seabed_bounds(depth, dx, dy) if bounds is None else bounds
     kern = _sonar_serial if eta.shape[0] < 32 else _sonar_parallel
-    kern(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step, out)
+    kern(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step, d_min, slope, out)
 
 
-def _sonar_impl(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step, out):  # type: ignore[no-untyped-def]
+def seabed_bounds(depth: np.ndarray, dx: float, dy: float) -> tuple[float, float]:
+    """(shallowest node depth [m], bound on the bilinear seabed's slope |grad depth| [-]).
+
+    Inside a cell the bilinear x-derivative is a convex combination of the cell's two x-edge
+    differences over dx (likewise y), so ``sqrt(Lx^2 + Ly^2)`` with L the largest edge
+    difference over the spacing bounds the gradient everywhere (zero outside the clamped grid).
+    """
+    lx = float(np.abs(np.diff(depth, axis=0)).max(initial=0.0)) / dx
+    ly = float(np.abs(np.diff(depth, axis=1)).max(initial=0.0)) / dy
+    return float(np.min(depth)), math.hypot(lx, ly) * (1.0 + 1e-9)
+
+
+# The march skips samples that provably lie above the seabed, so every range is unchanged (the
+# first sample at or below the seabed, and the sample before it that brackets the bisection, are
+# the same): along a ray the clearance (seabed depth - ray depth) falls at most at the rate
+# dzr + slope * |horizontal direction| per metre, so from a sample with clearance c the next
+# c / rate metres are clear. Above the shallowest node the clearance is at least d_min - z, with
+# no lookup. _CLEAR_MARGIN covers the lookup's rounding (~1e-14 m at 60 m).
+_CLEAR_MARGIN = 1e-9  # [m]
+
+
+def _sonar_impl(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step, d_min,  # type: ignore[no-untyped-def]
+                slope, out):
     n_s = int(math.ceil((max_range + step) / step - 1e-12))
     # np.arange(0, max_range + step, step) has ceil((max_range + step) / step) samples
+    z_clear = d_min - _CLEAR_MARGIN
     for b in prange(eta.shape[0]):
         cph, sph = math.cos(eta[b, 3]), math.sin(eta[b, 3])
         cth, sth = math.cos(eta[b, 4]), math.sin(eta[b, 4])
@@ -218,28 +256,45 @@ def _sonar_impl(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, st
             dyr = (sps * cth * bx + (cps * cph + sph * sth * sps) * by
                    + (-cps * sph + sth * sps * cph) * bz)
             dzr = -sth * bx + cth * sph * by + cth * cph * bz
+            # clearance lost per sample, at most
+            rate = (dzr + slope * math.sqrt(dxr * dxr + dyr * dyr)) * step
             r = max_range
             prev = 0.0
-            for k in range(n_s):
+            k = 0
+            while k < n_s:
                 s = min(k * step, max_range)
-                g = oz + s * dzr - bilinear_depth(depth, x0, y0, dx, dy, ox + s * dxr,
-                                                  oy + s * dyr)
-                if g >= 0.0:
-                    if k == 0:
-                        r = 0.0
-                    else:
-                        lo, hi = prev, s
-                        for _ in range(24):
-                            mid = 0.5 * (lo + hi)
-                            gm = oz + mid * dzr - bilinear_depth(
-                                depth, x0, y0, dx, dy, ox + mid * dxr, oy + mid * dyr)
-                            if gm >= 0.0:
-                                hi = mid
-                            else:
-                                lo = mid
-                        r = 0.5 * (lo + hi)
-                    break
-                prev = s
+                zs = oz + s * dzr
+                if zs < z_clear:
+                    c = d_min - zs  # no lookup: every node is at least this deep
+                else:
+                    g = zs - bilinear_depth(depth, x0, y0, dx, dy, ox + s * dxr, oy + s * dyr)
+                    if g >= 0.0:
+                        if k == 0:
+                            r = 0.0
+                        else:
+                            lo, hi = prev, s
+                            for _ in range(24):
+                                mid = 0.5 * (lo + hi)
+                                gm = oz + mid * dzr - bilinear_depth(
+                                    depth, x0, y0, dx, dy, ox + mid * dxr, oy + mid * dyr)
+                                if gm >= 0.0:
+                                    hi = mid
+                                else:
+                                    lo = mid
+                            r = 0.5 * (lo + hi)
+                        break
+                    c = -g
+                c -= _CLEAR_MARGIN
+                skip = 0  # samples after k that are provably clear
+                if not c > 0.0:  # NaN or no margin: no skip
+                    skip = 0
+                elif rate <= 0.0 or c >= rate * n_s:
+                    skip = n_s
+                else:
+                    skip = int(c / rate)
+                k += skip
+                prev = min(k * step, max_range) if skip else s
+                k += 1
             if radii.shape[0] > 0:
                 r = min(r, _ray_cylinders(ox, oy, dxr, dyr, centers, radii, max_range))
             out[b, n] = r
@@ -247,3 +302,134 @@ def _sonar_impl(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, st
 
 _sonar_parallel = njit(cache=True, parallel=True)(_sonar_impl)
 _sonar_serial = njit(cache=True)(_sonar_impl)
+
+
+@njit(cache=True, inline="always")
+def _scaled(x, s):  # type: ignore[no-untyped-def]
+    """``clip(x / s, -1, 1)`` with NaN -> 0 (:func:`auvlab.tasks.observation.scale_signed`, then
+    the environment's ``nan_to_num`` and clip)."""
+    return _finite_clip(x / s)
+
+
+@njit(cache=True, inline="always")
+def _scaled_unsigned(x, s):  # type: ignore[no-untyped-def]
+    """``clip(2 x / s - 1, -1, 1)`` with NaN -> 0 (:func:`~auvlab.tasks.observation.
+    scale_unsigned`)."""
+    return _finite_clip(2.0 * x / s - 1.0)
+
+
+@njit(cache=True, inline="always")
+def _finite_clip(v):  # type: ignore[no-untyped-def]
+    if v != v:
+        return 0.0
+    return min(max(v, -1.0), 1.0)
+
+
+@njit(cache=True)
+def assemble_observation(eta, nu, vw, pos_obs, goal, ranges, task, n_auvs, depth, x0, y0,  # type: ignore[no-untyped-def]
+                         dx, dy, scales, adcp_bias, att_rv, gyro_add, sonar_z, sonar_noise,
+                         out):
+    """Paper Eq. (5) of every vehicle from its measurements, in one compiled pass.
+
+    The numpy reference is ``BatchedCore._assemble_numpy`` (the functions of
+    :mod:`auvlab.tasks.observation`); ``tests/envs/test_kernels.py`` holds the two equal.
+
+    Args:
+        eta: (B, 6) true poses (rotations, quaternion, seabed lookup) [m, rad].
+        nu: (B, 6) body velocities [m/s, rad/s]. vw: (B, 3) ADCP-measured NED water velocity.
+        pos_obs: (B, 3) reported positions (USBL xy when enabled, measured depth) [m].
+        goal: (B, 3) each vehicle's goal (reported) [m].
+        ranges: (B, S) exact sonar ranges [m]. task: (B, T) task features.
+        n_auvs: vehicles per environment (vehicle b is AUV b % n_auvs of env b // n_auvs).
+        depth, x0, y0, dx, dy: the seabed grid.
+        scales: [position_m, current_mps, depth_m, angular_rate_rps, sonar_range_m].
+        adcp_bias: (3,) body-frame ADCP bias [m/s] (zeros when noiseless).
+        att_rv: (B, 3) attitude-noise rotation vectors [rad], or (0, 3) for a noiseless IMU.
+        gyro_add: (B, 3) gyro bias plus noise [rad/s] (zeros when noiseless).
+        sonar_z: (B, S) standard normals for the range noise, or (0, S) when noiseless.
+        sonar_noise: [noise_std m, noise_frac, max_range m].
+        out: (B, D) float32, written.
+    """
+    B, S, T = eta.shape[0], ranges.shape[1], task.shape[1]
+    s_pos, s_cur, s_dep, s_rate, s_son = scales[0], scales[1], scales[2], scales[3], scales[4]
+    noisy_att = att_rv.shape[0] > 0
+    noisy_sonar = sonar_z.shape[0] > 0
+    for b in range(B):
+        cph, sph = math.cos(eta[b, 3]), math.sin(eta[b, 3])
+        cth, sth = math.cos(eta[b, 4]), math.sin(eta[b, 4])
+        cps, sps = math.cos(eta[b, 5]), math.sin(eta[b, 5])
+        # R(Theta) (Fossen 2021 Eq. 2.18); the body vector is R^T v
+        r00, r01, r02 = cps * cth, -sps * cph + cps * sth * sph, sps * sph + cps * cph * sth
+        r10, r11, r12 = sps * cth, cps * cph + sph * sth * sps, -cps * sph + sth * sps * cph
+        r20, r21, r22 = -sth, cth * sph, cth * cph
+        px, py, pz = pos_obs[b, 0], pos_obs[b, 1], pos_obs[b, 2]
+        o = out[b]
+        # goal offset, body frame
+        gx, gy, gz = goal[b, 0] - px, goal[b, 1] - py, goal[b, 2] - pz
+        o[0] = _scaled(r00 * gx + r10 * gy + r20 * gz, s_pos)
+        o[1] = _scaled(r01 * gx + r11 * gy + r21 * gz, s_pos)
+        o[2] = _scaled(r02 * gx + r12 * gy + r22 * gz, s_pos)
+        # measured water velocity, body frame
+        vx, vy, vz = vw[b, 0], vw[b, 1], vw[b, 2]
+        o[3] = _scaled(r00 * vx + r10 * vy + r20 * vz + adcp_bias[0], s_cur)
+        o[4] = _scaled(r01 * vx + r11 * vy + r21 * vz + adcp_bias[1], s_cur)
+        o[5] = _scaled(r02 * vx + r12 * vy + r22 * vz + adcp_bias[2], s_cur)
+        # depth and altitude (seabed under the true position)
+        seabed = bilinear_depth(depth, x0, y0, dx, dy, eta[b, 0], eta[b, 1])
+        o[6] = _scaled_unsigned(pz, s_dep)
+        o[7] = _scaled_unsigned(seabed - pz, s_dep)
+        # attitude quaternion (Fossen 2021 Eq. 2.63), eta >= 0, IMU noise as a small rotation
+        cr, sr = math.cos(0.5 * eta[b, 3]), math.sin(0.5 * eta[b, 3])
+        cp, sp = math.cos(0.5 * eta[b, 4]), math.sin(0.5 * eta[b, 4])
+        cy, sy = math.cos(0.5 * eta[b, 5]), math.sin(0.5 * eta[b, 5])
+        q0 = cr * cp * cy + sr * sp * sy
+        q1 = sr * cp * cy - cr * sp * sy
+        q2 = cr * sp * cy + sr * cp * sy
+        q3 = cr * cp * sy - sr * sp * cy
+        if q0 < 0.0:
+            q0, q1, q2, q3 = -q0, -q1, -q2, -q3
+        n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+        q0, q1, q2, q3 = q0 / n, q1 / n, q2 / n, q3 / n
+        if noisy_att:
+            ax, ay, az = att_rv[b, 0], att_rv[b, 1], att_rv[b, 2]
+            ang = math.sqrt(ax * ax + ay * ay + az * az)
+            if ang > 0.0:
+                ax, ay, az = ax / ang, ay / ang, az / ang
+            else:
+                ax = ay = az = 0.0
+            sa = math.sin(0.5 * ang)
+            d0, d1, d2, d3 = math.cos(0.5 * ang), ax * sa, ay * sa, az * sa
+            # Hamilton product q * dq (Fossen 2021 Eq. 2.56)
+            m0 = q0 * d0 - q1 * d1 - q2 * d2 - q3 * d3
+            m1 = q0 * d1 + q1 * d0 + q2 * d3 - q3 * d2
+            m2 = q0 * d2 - q1 * d3 + q2 * d0 + q3 * d1
+            m3 = q0 * d3 + q1 * d2 - q2 * d1 + q3 * d0
+            n = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2 + m3 * m3)
+            q0, q1, q2, q3 = m0 / n, m1 / n, m2 / n, m3 / n
+            if q0 < 0.0:
+                q0, q1, q2, q3 = -q0, -q1, -q2, -q3
+        o[8], o[9], o[10], o[11] = (_finite_clip(q0), _finite_clip(q1), _finite_clip(q2),
+                                    _finite_clip(q3))
+        # angular rates
+        for i in range(3):
+            o[12 + i] = _scaled(nu[b, 3 + i] + gyro_add[b, i], s_rate)
+        # sonar ranges (noise floor and range-proportional noise; no echo stays max range)
+        for k in range(S):
+            r = ranges[b, k]
+            if noisy_sonar and r < sonar_noise[2]:
+                sd = math.hypot(sonar_noise[0], sonar_noise[1] * r)
+                r = min(max(r + sonar_z[b, k] * sd, 0.0), sonar_noise[2])
+            o[15 + k] = _scaled_unsigned(r, s_son)
+        # other AUVs of the environment, in index order, body frame
+        base = b - b % n_auvs
+        c = 15 + S
+        for j in range(base, base + n_auvs):
+            if j == b:
+                continue
+            ox, oy, oz = pos_obs[j, 0] - px, pos_obs[j, 1] - py, pos_obs[j, 2] - pz
+            o[c] = _scaled(r00 * ox + r10 * oy + r20 * oz, s_pos)
+            o[c + 1] = _scaled(r01 * ox + r11 * oy + r21 * oz, s_pos)
+            o[c + 2] = _scaled(r02 * ox + r12 * oy + r22 * oz, s_pos)
+            c += 3
+        for k in range(T):
+            o[c + k] = _finite_clip(task[b, k])

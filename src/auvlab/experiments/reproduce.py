@@ -353,7 +353,7 @@ def _train_one(ctx: _Ctx, name: str, folder: Path, throwaway: bool) -> Path:
     """Train ``name`` into ``folder/name`` (resuming a killed run); return the run folder."""
     from auvlab.rl.config import with_overrides
     from auvlab.rl.train import latest_checkpoint, resume, train
-    from auvlab.rl.zoo import shipped_config
+    from auvlab.rl.zoo import paper_config, shipped_config
 
     b = ctx.budget
     run = folder / name
@@ -373,10 +373,7 @@ def _train_one(ctx: _Ctx, name: str, folder: Path, throwaway: bool) -> Path:
                              checkpoint_every=0,
                              hyperparams={**cfg.hyperparams, "learning_starts": steps + 1})
     else:
-        # the paper's algorithm as the paper ran it: plain TD3 (uniform warm-up, no
-        # demonstrations), the authors' hyper-parameters, one environment
-        cfg = with_overrides(cfg, profile="paper", warmup="random", hyperparams={}, n_envs=1,
-                             eval_every=50_000, checkpoint_every=50_000)
+        cfg = paper_config(name, steps=b.train_steps, seed=0)
     train(cfg, run)
     return run
 

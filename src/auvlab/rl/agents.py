@@ -36,7 +36,7 @@ from auvlab.errors import DataFileError
 from auvlab.rl.buffers import SeededReplayBuffer
 from auvlab.rl.config import TD3Hyperparams
 
-__all__ = ["Learners", "TD3BC", "load_learners", "save_actors", "POLICY_FORMAT"]
+__all__ = ["Learners", "TD3BC", "load_learners", "save_actors", "POLICY_FORMAT", "FUSED_ADAM"]
 
 POLICY_FORMAT = "auvlab.TD3Policy/1"
 """Value of ``policy.json["format"]`` inside every saved policy archive."""
@@ -129,7 +129,16 @@ class TD3BC(TD3):
         self.logger.record("train/critic_loss", float(np.mean(critic_losses)))
 
 
-def _td3(obs_space: spaces.Box, act_space: spaces.Box, hp: TD3Hyperparams, seed: int) -> TD3:
+# torch's fused Adam (one kernel over all of a network's parameters) instead of its default on
+# CPU, the per-tensor loop: the same update up to float32 rounding (~1e-7 after 100 steps) and
+# ~1.3x more TD3 updates per second on this 2-core machine, where SB3's update is bound by
+# per-op overhead, not arithmetic (`auvlab bench train`: td3_updates vs td3_updates/sb3_adam).
+FUSED_ADAM: dict[str, Any] = {"fused": True}
+
+
+def _td3(obs_space: spaces.Box, act_space: spaces.Box, hp: TD3Hyperparams, seed: int,
+         optimizer_kwargs: dict[str, Any] | None = None) -> TD3:
+    opt = FUSED_ADAM if optimizer_kwargs is None else optimizer_kwargs
     model = TD3BC(
         "MlpPolicy",
         _SpacesEnv(obs_space, act_space),
@@ -144,7 +153,8 @@ def _td3(obs_space: spaces.Box, act_space: spaces.Box, hp: TD3Hyperparams, seed:
         target_noise_clip=hp.target_noise_clip,
         replay_buffer_class=SeededReplayBuffer,
         replay_buffer_kwargs={"seed": seed},
-        policy_kwargs={"net_arch": {"pi": list(hp.net_arch), "qf": list(hp.critic_arch)}},
+        policy_kwargs={"net_arch": {"pi": list(hp.net_arch), "qf": list(hp.critic_arch)},
+                       "optimizer_kwargs": dict(opt)},
         seed=seed,
         device="cpu",
         verbose=0,
@@ -174,11 +184,15 @@ class Learners:
 
     @classmethod
     def build(cls, obs_space: spaces.Box, act_space: spaces.Box, n_agents: int, layout: Layout,
-              hp: TD3Hyperparams, seed: int) -> Learners:
-        """Fresh learners; learner i is seeded ``seed + i`` (networks and replay sampling)."""
+              hp: TD3Hyperparams, seed: int,
+              optimizer_kwargs: dict[str, Any] | None = None) -> Learners:
+        """Fresh learners; learner i is seeded ``seed + i`` (networks and replay sampling).
+
+        ``optimizer_kwargs`` go to each network's ``torch.optim.Adam`` (default
+        :data:`FUSED_ADAM`; ``{}`` is SB3's default, the benchmark's baseline)."""
         n = n_agents if layout == "independent" else 1
-        return cls([_td3(obs_space, act_space, hp, seed + i) for i in range(n)], layout,
-                   n_agents)
+        return cls([_td3(obs_space, act_space, hp, seed + i, optimizer_kwargs)
+                    for i in range(n)], layout, n_agents)
 
     # ------------------------------------------------------------------ acting
     def act(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:

@@ -3,12 +3,17 @@
 Records (one dict each, ``case`` first):
 
 * ``td3_updates``: SB3 TD3 gradient updates per second (actor 3 × 128, critics 2 × 128,
-  batch 64, one torch thread) on a filled replay buffer of data-collection-sized rows (D = 32);
+  batch 64, one torch thread) on a filled replay buffer of data-collection-sized rows (D = 32),
+  with the fused Adam auvlab trains with, and ``td3_updates/sb3_adam`` with SB3's default Adam
+  (the baseline; ``x_sb3_adam`` is the ratio);
 * ``collect``: environment steps per second of acting and storing only (deterministic actor plus
   noise, no updates) on ``auvlab/DataCollection-v0`` (ES, S-surface, 2 AUVs, independent
   learners), for 1 and 8 batched environments;
 * ``train``: environment steps and updates per second of a short real training run (``fast``
   profile, 8 environments);
+* ``paper_budget``: the wall time of the paper's full budget (1 M environment steps, plain TD3
+  as ``auvlab reproduce --full`` trains it), projected from a measured stretch of its update
+  phase (``projected_wall_h``; the issue's goal is < 3 h, the authors' code needs 40-45 h);
 * ``time_to_ssn/shipped`` and ``time_to_ssn/td3`` (not ``quick``): wall time until the
   periodic deterministic evaluation on data collection (S-surface, ES) reaches the target SSN
   (10 nodes per 1000-s episode, the issue's goal), or the 30-min budget runs out
@@ -31,31 +36,43 @@ from auvlab.rl.agents import Learners
 from auvlab.rl.batch import make_batch
 from auvlab.rl.config import TD3Hyperparams, TrainConfig
 
-__all__ = ["bench_train", "bench_updates", "bench_collect", "bench_time_to_ssn"]
+__all__ = ["bench_train", "bench_updates", "bench_collect", "bench_paper_budget",
+           "bench_time_to_ssn"]
 
 
-def bench_updates(seconds: float = 3.0, n_agents: int = 1) -> dict[str, Any]:
-    """SB3 TD3 updates per second per learner (paper networks, batch 64, one thread)."""
+def bench_updates(seconds: float = 3.0, n_agents: int = 1) -> list[dict[str, Any]]:
+    """SB3 TD3 updates per second per learner (paper networks, batch 64, one thread): as
+    auvlab trains (``td3_updates``, fused Adam) and with SB3's default Adam
+    (``td3_updates/sb3_adam``, the baseline), timing windows interleaved; ``x_sb3_adam`` is the
+    ratio."""
     th.set_num_threads(1)
     hp = TD3Hyperparams()
     obs_space = spaces.Box(-1.0, 1.0, (32,), np.float32)
     act_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
-    L = Learners.build(obs_space, act_space, n_agents, "independent", hp, seed=0)
-    rng = np.random.default_rng(0)
-    k = 4096
-    for _ in range(n_agents):
+    cases = {"td3_updates": None, "td3_updates/sb3_adam": {}}
+    learners = {}
+    for case, opt in cases.items():
+        L = Learners.build(obs_space, act_space, n_agents, "independent", hp, seed=0,
+                           optimizer_kwargs=opt)
+        rng = np.random.default_rng(0)
+        k = 4096
         o = rng.uniform(-1, 1, (k, n_agents, 32)).astype(np.float32)
         L.add(o, o, rng.uniform(-1, 1, (k, n_agents, 3)).astype(np.float32),
               rng.normal(size=(k, n_agents)), np.zeros(k, bool), np.ones(k, bool))
-    L.train(20, hp.batch_size)  # warm-up
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        L.train(50, hp.batch_size)
-        n += 50
-    dt = time.perf_counter() - t0
-    return {"case": "td3_updates", "learners": n_agents, "batch_size": hp.batch_size,
-            "net_arch": "3x128", "threads": th.get_num_threads(),
-            "updates_per_s": n / dt, "updates_per_s_total": n * n_agents / dt}
+        L.train(20, hp.batch_size)  # warm-up
+        learners[case] = L
+    best = dict.fromkeys(cases, 0.0)
+    for _ in range(3):  # interleaved windows: the machine's speed drifts
+        for case, L in learners.items():
+            n, t0 = 0, time.perf_counter()
+            while time.perf_counter() - t0 < seconds / 3:
+                L.train(25, hp.batch_size)
+                n += 25
+            best[case] = max(best[case], n / (time.perf_counter() - t0))
+    return [{"case": case, "learners": n_agents, "batch_size": hp.batch_size,
+             "net_arch": "3x128", "threads": th.get_num_threads(), "updates_per_s": rate,
+             "updates_per_s_total": rate * n_agents,
+             "x_sb3_adam": rate / best["td3_updates/sb3_adam"]} for case, rate in best.items()]
 
 
 def bench_collect(n_envs: int, seconds: float = 2.0) -> dict[str, Any]:
@@ -94,6 +111,37 @@ def bench_train_run(steps: int = 4000) -> dict[str, Any]:
     return {"case": "train", "n_envs": 8, "n_auvs": 2, "steps": r.steps,
             "updates_per_step": 0.5, "samples_per_s": s["samples_per_s"],
             "updates_per_s": s["updates_per_s"], "wall_s": r.wall_s}
+
+
+def bench_paper_budget(steps: int = 3000, total_steps: int = 1_000_000) -> dict[str, Any]:
+    """Wall time of the paper's full training budget, projected from a measured stretch.
+
+    Trains :func:`~auvlab.rl.zoo.paper_config` (what ``auvlab reproduce --full`` trains per
+    policy: plain TD3, ``paper`` profile, one update per environment step per learner, one
+    environment, 2 AUVs, S-surface, ES) through its warm-up and ``steps`` more steps, times the
+    steps after the warm-up, and projects ``total_steps`` at that rate. The projection leaves out
+    the periodic evaluations and checkpoints (20 of each in a 1 M-step run).
+    """
+    from auvlab.rl.config import with_overrides
+    from auvlab.rl.train import Progress, train
+    from auvlab.rl.zoo import paper_config
+
+    cfg = paper_config("data-collection-s-surface-es", steps=total_steps)
+    warm = int(cfg.hyperparams["learning_starts"])
+    cfg = with_overrides(cfg, steps=warm + steps, eval_every=0, checkpoint_every=0)
+    mark: dict[str, float] = {}
+
+    def hook(p: Progress) -> None:
+        if p.step >= warm + 50 and "t" not in mark:  # the first report inside the update phase
+            mark["t"], mark["step"] = time.perf_counter(), float(p.step)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        r = train(cfg, Path(tmp) / "run", on_progress=hook)
+    rate = (r.steps - mark["step"]) / (time.perf_counter() - mark["t"])
+    return {"case": "paper_budget", "n_envs": 1, "n_auvs": 2, "updates_per_step": 1.0,
+            "learners": 2, "measured_steps": int(r.steps - mark["step"]),
+            "steps_per_s": rate, "total_steps": total_steps,
+            "projected_wall_h": total_steps / rate / 3600.0, "goal_h": 3.0}
 
 
 def bench_time_to_ssn(recipe: str = "shipped", target_ssn: float = 10.0,
@@ -147,8 +195,9 @@ def bench_time_to_ssn(recipe: str = "shipped", target_ssn: float = 10.0,
 def bench_train(quick: bool = False) -> list[dict[str, Any]]:
     """Every training benchmark (``quick``: short windows, no time-to-SSN run)."""
     sec = 1.5 if quick else 5.0
-    records = [bench_updates(sec, 1), bench_updates(sec, 2), bench_collect(1, sec),
-               bench_collect(8, sec), bench_train_run(2000 if quick else 20_000)]
+    records = [*bench_updates(sec, 1), *bench_updates(sec, 2), bench_collect(1, sec),
+               bench_collect(8, sec), bench_train_run(2000 if quick else 20_000),
+               bench_paper_budget(500 if quick else 3000)]
     if not quick:
         records += [bench_time_to_ssn("shipped"), bench_time_to_ssn("td3")]
     return records

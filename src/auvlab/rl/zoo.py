@@ -48,6 +48,7 @@ from auvlab.rl.agents import Learners, load_learners
 from auvlab.rl.config import TrainConfig, resolve, with_overrides
 
 __all__ = [
+    "paper_config",
     "MANIFEST_FORMAT",
     "PolicyEntry",
     "Manifest",
@@ -195,6 +196,19 @@ def shipped_config(name: str, steps: int | None = None, seed: int = 0) -> TrainC
                     checkpoint_every=20_000, keep_checkpoints=1,
                 ))
     raise ConfigError("policy", f"{name!r} is not <task>-<controller>-<sea>")
+
+
+def paper_config(name: str, steps: int | None = None, seed: int = 0) -> TrainConfig:
+    """What ``auvlab reproduce --full`` trains a shipped name with: the paper's algorithm as the
+    paper ran it (plain TD3, uniform warm-up, no demonstrations, the authors' hyper-parameters
+    (``paper`` profile), one environment), evaluated and checkpointed every 50 000 steps.
+
+    Raises:
+        ConfigError: the name does not parse as ``<task>-<controller>-<sea>``.
+    """
+    return with_overrides(shipped_config(name, steps=steps, seed=seed), profile="paper",
+                          warmup="random", hyperparams={}, n_envs=1, eval_every=50_000,
+                          checkpoint_every=50_000)
 
 
 def _range(rows: list[dict[str, float]]) -> dict[str, tuple[float, float]]:

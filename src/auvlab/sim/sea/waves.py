@@ -32,6 +32,7 @@ factor as cosh(k(z+h)) with z up). Choices, each a deviation from the demo code 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -179,9 +180,19 @@ def spectrum_m0(cfg: WaveConfig, f_lo: float = 1e-3, f_hi: float = 10.0) -> floa
     return float(val)
 
 
+@functools.cache
+def _gauss_legendre(n: int) -> tuple[Array, Array]:
+    """n-point Gauss-Legendre nodes and weights on [-1, 1] (read-only; ~2 ms to compute, and a
+    sea is built at every episode reset)."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    x.setflags(write=False)
+    w.setflags(write=False)
+    return x, w
+
+
 def _bin_energy(cfg: WaveConfig, edges: Array) -> Array:
     """int S df over each bin [edges[i], edges[i+1]] by 64-point Gauss-Legendre [m^2]."""
-    x, w = np.polynomial.legendre.leggauss(64)
+    x, w = _gauss_legendre(64)
     lo, hi = edges[:-1, None], edges[1:, None]
     f = 0.5 * (hi - lo) * x[None, :] + 0.5 * (hi + lo)
     s = jonswap(f, cfg.alpha, cfg.peak_frequency, cfg.gamma, cfg.sigma_a, cfg.sigma_b, cfg.g)
