@@ -49,6 +49,14 @@ def test_sonar_kernel_equals_numpy_sonar(terrain: str, step: float) -> None:
     np.testing.assert_allclose(out, ref, rtol=0.0, atol=1e-6)
     hit = ref < sonar.cfg.max_range
     assert hit.any() and (~hit).any() and ((ref > 0.0) & hit).any()
+    # exactly the march without skipping, also for non-finite poses (which must not hang)
+    eta[:4, 5] = np.nan
+    eta[4, 4], eta[5, 2], eta[6, 0] = np.nan, np.nan, np.inf
+    skip, full = np.empty_like(ref), np.empty_like(ref)
+    for bounds, o in ((None, skip), ((-np.inf, np.inf), full)):
+        sonar_ranges(eta, sonar.beams, bathy.depth, bathy.x0, bathy.y0, bathy.dx, bathy.dy,
+                     cyl.center, cyl.radius, sonar.cfg.max_range, sonar.cfg.step, o, bounds)
+    np.testing.assert_array_equal(skip, full)
 
 
 def test_env_kernel_equals_closed_loop_per_environment() -> None:

@@ -245,6 +245,8 @@ class BatchedCore:
         sc = self.scales
         self._scale_vec = np.array([sc.position_m, sc.current_mps, sc.depth_m,
                                     sc.angular_rate_rps, sc.sonar_range_m])
+        # the sonar's skip bounds are computed once, so the grid must not change under them
+        self.bathy.depth.setflags(write=False)
         self._seabed_bounds = seabed_bounds(self.bathy.depth, self.bathy.dx, self.bathy.dy)
         #: "numba" (the compiled assembly) or "numpy" (its reference, for tests)
         self.observation_backend = "numba"
@@ -609,9 +611,12 @@ class BatchedCore:
                       task=np.asarray(self._task_obs(rows, eta, events), dtype=np.float64),
                       att_rv=att_rv, gyro=gyro,
                       sonar_z=cut["sonar"].reshape(R, N, S) if need["sonar"] else None)
+        if self.observation_backend == "numba":
+            return self._assemble_numba(m)
         if self.observation_backend == "numpy":
             return self._assemble_numpy(m)
-        return self._assemble_numba(m)
+        raise ConfigError("observation_backend",
+                          f"must be 'numba' or 'numpy', got {self.observation_backend!r}")
 
     def _assemble_numba(self, m: _Measured) -> NDArray[np.float32]:
         """Paper Eq. (5) from the measurements (compiled: :func:`~auvlab.envs.kernels.

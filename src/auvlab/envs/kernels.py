@@ -210,7 +210,7 @@ def sonar_ranges(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, s
         max_range: range reported for no echo [m]; step: ray-march step [m].
         out: (B, n_beams) ranges [m], written.
         bounds: :func:`seabed_bounds` of ``depth`` (computed when None; pass it to save the
-            scan of the grid).
+            scan of the grid). ``(-inf, inf)`` turns the skipping off.
     """
     d_min, slope = seabed_bounds(depth, dx, dy) if bounds is None else bounds
     kern = _sonar_serial if eta.shape[0] < 32 else _sonar_parallel
@@ -285,10 +285,12 @@ def _sonar_impl(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, st
                         break
                     c = -g
                 c -= _CLEAR_MARGIN
-                skip = 0  # samples after k that are provably clear
-                if not c > 0.0:  # NaN or no margin: no skip
+                # samples after k that are provably clear; a NaN (a non-finite pose) skips none
+                if not c > 0.0:
                     skip = 0
-                elif rate <= 0.0 or c >= rate * n_s:
+                elif not rate > 0.0:
+                    skip = n_s if rate <= 0.0 else 0
+                elif c >= rate * n_s:
                     skip = n_s
                 else:
                     skip = int(c / rate)
@@ -320,6 +322,7 @@ def _scaled_unsigned(x, s):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, inline="always")
 def _finite_clip(v):  # type: ignore[no-untyped-def]
+    """``v`` clipped to [-1, 1], NaN -> 0 (numpy's ``clip(nan_to_num(v), -1, 1)``)."""
     if v != v:
         return 0.0
     return min(max(v, -1.0), 1.0)

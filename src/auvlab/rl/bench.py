@@ -43,8 +43,8 @@ __all__ = ["bench_train", "bench_updates", "bench_collect", "bench_paper_budget"
 def bench_updates(seconds: float = 3.0, n_agents: int = 1) -> list[dict[str, Any]]:
     """SB3 TD3 updates per second per learner (paper networks, batch 64, one thread): as
     auvlab trains (``td3_updates``, fused Adam) and with SB3's default Adam
-    (``td3_updates/sb3_adam``, the baseline), timing windows interleaved; ``x_sb3_adam`` is the
-    ratio."""
+    (``td3_updates/sb3_adam``, the baseline); the best of three interleaved windows of
+    ``seconds / 3`` each; ``x_sb3_adam`` is the ratio."""
     th.set_num_threads(1)
     hp = TD3Hyperparams()
     obs_space = spaces.Box(-1.0, 1.0, (32,), np.float32)
