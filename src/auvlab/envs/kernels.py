@@ -16,12 +16,12 @@ same 24 bisection steps, same bilinear seabed and cylinder intersection); the nu
 costs ~0.5 ms per vehicle, which alone would cap an environment at a few hundred steps per
 second. The compiled march also skips the samples it can prove clear of the seabed (from the
 grid's shallowest node and a bound on its slope, :func:`seabed_bounds`), which leaves every
-range unchanged and cut the sonar's share of a 256-environment step from ~8 ms to ~3 ms.
+range unchanged and cuts the lookups of a beam in open water from one per sample to a few.
 
 :func:`assemble_observation` is paper Eq. (5) from the sensor readings in one pass (body-frame
 rotations, quaternion with IMU noise, scaling, other AUVs); its numpy reference is
-``BatchedCore._assemble_numpy``. Replacing ~30 small numpy calls per step, it made the single
-environment ~1.4x faster.
+``BatchedCore._assemble_numpy``. It replaces about 30 small numpy calls per step (``auvlab
+bench env``: the single environment 1.38x faster together with the sonar change).
 
 ``tests/envs/test_kernels.py`` holds each kernel equal to its numpy reference.
 """
