@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from auvlab import timing
 from auvlab.sim.sea.kernels import water_velocity_point
 
 __all__ = [
@@ -98,28 +99,9 @@ def best_rate(fn: Callable[[], object], work_per_call: float, s: BenchSettings) 
 
 def best_rates(fns: dict[str, Callable[[], object]], work_per_call: float, s: BenchSettings,
                rounds: int = 1) -> dict[str, float]:
-    """Best throughput of each function, timing windows interleaved across the functions.
-
-    A ratio between two cases timed one after the other picks up the machine's drift between
-    them (on this shared 2-core host the same kernel's speed moves by 30% within a minute);
-    interleaving the windows (``rounds`` x ``s.repeats`` of each, in turn) and keeping each
-    case's best makes both numbers see the same machine.
-    """
-    for fn in fns.values():
-        fn()  # warm-up: compile, fill caches
-    best = dict.fromkeys(fns, 0.0)
-    for _ in range(s.repeats * rounds):
-        for name, fn in fns.items():
-            calls = 0
-            t0 = time.perf_counter()
-            while True:
-                fn()
-                calls += 1
-                el = time.perf_counter() - t0
-                if el >= s.min_time:
-                    break
-            best[name] = max(best[name], calls * work_per_call / el)
-    return best
+    """Best throughput of each function, ``rounds`` x ``s.repeats`` windows of ``s.min_time``
+    each, interleaved across the functions (:func:`auvlab.timing.best_rates`)."""
+    return timing.best_rates(fns, work_per_call, s.min_time, s.repeats * rounds)
 
 
 # --------------------------------------------------------------------------------------------

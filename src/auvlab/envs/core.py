@@ -242,9 +242,13 @@ class BatchedCore:
         self.scales = options.scales.model_copy(
             update={"sonar_range_m": sensors.sonar.max_range})
         self.obs_dim = ob.observation_size(self.n_auvs, self.n_sonar, self.task_features_n)
-        sc = self.scales
+        # the observation kernel's constant arguments, packed once
+        sc, so = self.scales, sensors.sonar
         self._scale_vec = np.array([sc.position_m, sc.current_mps, sc.depth_m,
                                     sc.angular_rate_rps, sc.sonar_range_m])
+        self._adcp_bias = (np.zeros(3) if sensors.adcp.noiseless
+                           else np.asarray(sensors.adcp.bias, dtype=np.float64))
+        self._sonar_noise = np.array([so.noise_std, so.noise_frac, so.max_range])
         # the sonar's skip bounds are computed once, so the grid must not change under them
         self.bathy.depth.setflags(write=False)
         self._seabed_bounds = seabed_bounds(self.bathy.depth, self.bathy.dx, self.bathy.dy)
@@ -622,22 +626,21 @@ class BatchedCore:
         """Paper Eq. (5) from the measurements (compiled: :func:`~auvlab.envs.kernels.
         assemble_observation`)."""
         R, N, S = m.ranges.shape
-        B, sn = R * N, self.sensors
+        B = R * N
 
         def flat(a: F64 | None, k: int) -> F64:
             if a is None:
                 return np.zeros((0, k))
             return np.ascontiguousarray(a, dtype=np.float64).reshape(B, k)
 
-        bias = np.zeros(3) if sn.adcp.noiseless else np.asarray(sn.adcp.bias, dtype=np.float64)
         gyro = flat(m.gyro, 3) if m.gyro is not None else np.zeros((B, 3))
         out = np.empty((B, self.obs_dim), dtype=np.float32)
         b = self.bathy
         assemble_observation(
             flat(m.eta, 6), flat(m.nu, 6), flat(m.vw, 3), flat(m.pos, 3), flat(m.goal, 3),
             flat(m.ranges, S), flat(m.task, m.task.shape[-1]), N, b.depth, b.x0, b.y0, b.dx,
-            b.dy, self._scale_vec, bias, flat(m.att_rv, 3), gyro, flat(m.sonar_z, S),
-            np.array([sn.sonar.noise_std, sn.sonar.noise_frac, sn.sonar.max_range]), out)
+            b.dy, self._scale_vec, self._adcp_bias, flat(m.att_rv, 3), gyro,
+            flat(m.sonar_z, S), self._sonar_noise, out)
         return out.reshape(R, N, self.obs_dim)
 
     def _assemble_numpy(self, m: _Measured) -> NDArray[np.float32]:

@@ -35,6 +35,7 @@ from gymnasium import spaces
 from auvlab.rl.agents import Learners
 from auvlab.rl.batch import make_batch
 from auvlab.rl.config import TD3Hyperparams, TrainConfig
+from auvlab.timing import best_rates
 
 __all__ = ["bench_train", "bench_updates", "bench_collect", "bench_paper_budget",
            "bench_time_to_ssn"]
@@ -59,16 +60,9 @@ def bench_updates(seconds: float = 3.0, n_agents: int = 1) -> list[dict[str, Any
         o = rng.uniform(-1, 1, (k, n_agents, 32)).astype(np.float32)
         L.add(o, o, rng.uniform(-1, 1, (k, n_agents, 3)).astype(np.float32),
               rng.normal(size=(k, n_agents)), np.zeros(k, bool), np.ones(k, bool))
-        L.train(20, hp.batch_size)  # warm-up
         learners[case] = L
-    best = dict.fromkeys(cases, 0.0)
-    for _ in range(3):  # interleaved windows: the machine's speed drifts
-        for case, L in learners.items():
-            n, t0 = 0, time.perf_counter()
-            while time.perf_counter() - t0 < seconds / 3:
-                L.train(25, hp.batch_size)
-                n += 25
-            best[case] = max(best[case], n / (time.perf_counter() - t0))
+    best = best_rates({case: lambda L=L: L.train(25, hp.batch_size)
+                       for case, L in learners.items()}, 25, seconds / 3, 3)
     return [{"case": case, "learners": n_agents, "batch_size": hp.batch_size,
              "net_arch": "3x128", "threads": th.get_num_threads(), "updates_per_s": rate,
              "updates_per_s_total": rate * n_agents,
