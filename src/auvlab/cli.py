@@ -239,13 +239,17 @@ def policies_cmd(
 def bench_train_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list of records.")] = False,
     quick: Annotated[bool, typer.Option(help="Short windows, no time-to-SSN run.")] = False,
+    time_to_ssn: Annotated[bool | None, typer.Option(
+        "--time-to-ssn/--no-time-to-ssn",
+        help="Run the time-to-SSN records (default: unless --quick).")] = None,
 ) -> None:
-    """TD3 updates/s (fused and SB3's Adam) and samples/s (one thread), the paper budget's
-    projected wall time, and wall time to reach SSN 10 (ES) for the shipped recipe and for
-    plain TD3 (up to 30 min each)."""
+    """TD3 updates/s (stacked engine against SB3's update and SB3's Adam) and samples/s (one
+    thread), the paper budget's projected wall time (against SB3's update and one
+    environment), and wall time to reach SSN 10 (ES) for the shipped recipe and for plain TD3
+    (up to 30 min each)."""
     from auvlab.rl.bench import bench_train
 
-    _emit(bench_train(quick=quick), as_json, "auvlab bench train")
+    _emit(bench_train(quick=quick, time_to_ssn=time_to_ssn), as_json, "auvlab bench train")
 
 
 # --------------------------------------------------------------------------------------------

@@ -14,17 +14,19 @@ from auvlab.rl.config import TD3Hyperparams
 
 def test_bench_records() -> None:
     recs = {r["case"]: r for r in bench_updates(seconds=0.2, n_agents=2)}
-    assert set(recs) == {"td3_updates", "td3_updates/sb3_adam"}
+    assert set(recs) == {"td3_updates", "td3_updates/sb3", "td3_updates/sb3_adam"}
     u = recs["td3_updates"]
     assert u["threads"] == 1 and u["updates_per_s"] > 0 and u["x_sb3_adam"] > 0
+    assert u["engine"] == "stacked" and recs["td3_updates/sb3"]["engine"] == "sb3"
     assert recs["td3_updates/sb3_adam"]["x_sb3_adam"] == 1.0
+    assert recs["td3_updates/sb3"]["x_sb3"] == 1.0
     c = bench_collect(2, seconds=0.2)
     assert c["case"] == "collect" and c["samples_per_s"] > 0
 
 
 def test_fused_adam_is_sb3_adam_up_to_rounding() -> None:
     th.set_num_threads(1)
-    hp = TD3Hyperparams()
+    hp = TD3Hyperparams(update_engine="sb3")  # SB3's own update, with either optimiser
     obs, act = spaces.Box(-1, 1, (8,), np.float32), spaces.Box(-1, 1, (3,), np.float32)
     rng = np.random.default_rng(0)
     o = rng.uniform(-1, 1, (512, 1, 8)).astype(np.float32)
@@ -47,5 +49,8 @@ def test_fused_adam_is_sb3_adam_up_to_rounding() -> None:
 def test_paper_budget_projects_from_the_update_phase() -> None:
     r = bench_paper_budget(steps=80, total_steps=10_000)
     assert r["case"] == "paper_budget" and r["learners"] == 2 and r["updates_per_step"] == 1.0
+    assert r["engine"] == "stacked"
+    assert bench_paper_budget(steps=80, total_steps=100, engine="sb3")["case"] == \
+        "paper_budget/sb3"
     assert 0 < r["measured_steps"] <= 80 and r["steps_per_s"] > 0
     assert abs(r["projected_wall_h"] * 3600.0 * r["steps_per_s"] - 10_000) < 1e-6

@@ -81,6 +81,16 @@ def test_shipped_names_parse() -> None:
         shipped_config("swimming-fast")
 
 
+def test_paper_config_is_plain_td3_on_the_papers_budget() -> None:
+    from auvlab.rl.zoo import paper_config
+
+    cfg = paper_config("data-collection-s-surface-es", steps=1_000_000)
+    hp = cfg.td3()
+    assert (cfg.profile, cfg.warmup, cfg.steps, cfg.n_envs) == ("paper", "random", 1_000_000, 8)
+    assert hp.bc_alpha == 0 and hp.bc_steps == 0 and hp.updates_per_step == 1.0
+    assert hp.update_engine == "stacked"
+
+
 def test_actor_only_archive_acts_like_the_full_one(tmp_path: Path) -> None:
     from auvlab.rl.agents import save_actors
 

@@ -11,6 +11,12 @@ learner's ``train(gradient_steps, batch_size)``, the documented SB3 entry point 
 * ``shared``: one learner acts for every AUV and stores every AUV's transition in one buffer
   (parameter sharing; the same update count per environment step as one independent learner).
 
+Updates run SB3's ``TD3.train`` learner by learner (``update_engine = "sb3"``) or, by default,
+all learners at once with their networks stacked (:class:`~auvlab.rl.stacked.StackedTD3`, the
+same update to float32 rounding); the stacked engine writes everything back into the SB3
+models before they are saved or pre-trained, so archives, checkpoints and acting are the same
+either way.
+
 A policy is saved as one ``.zip`` archive holding ``policy.json`` (layout, agent count) and one
 SB3 model archive per learner (``learner_<i>.zip``; ``TD3.load`` opens each).
 """
@@ -35,6 +41,7 @@ from stable_baselines3.common.logger import Logger
 from auvlab.errors import DataFileError
 from auvlab.rl.buffers import SeededReplayBuffer
 from auvlab.rl.config import TD3Hyperparams
+from auvlab.rl.stacked import StackedTD3
 
 __all__ = ["Learners", "TD3BC", "load_learners", "save_actors", "POLICY_FORMAT", "FUSED_ADAM"]
 
@@ -42,6 +49,7 @@ POLICY_FORMAT = "auvlab.TD3Policy/1"
 """Value of ``policy.json["format"]`` inside every saved policy archive."""
 
 Layout = Literal["independent", "shared"]
+Engine = Literal["stacked", "sb3"]
 
 
 class _SpacesEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -132,7 +140,7 @@ class TD3BC(TD3):
 # torch's fused Adam (one kernel over all of a network's parameters) instead of its default on
 # CPU, the per-tensor loop: the same update up to float32 rounding (~1e-7 after 100 steps) and
 # ~1.3x more TD3 updates per second on this 2-core machine, where SB3's update is bound by
-# per-op overhead, not arithmetic (`auvlab bench train`: td3_updates vs td3_updates/sb3_adam).
+# per-op overhead, not arithmetic (`auvlab bench train`: td3_updates/sb3 vs td3_updates/sb3_adam).
 FUSED_ADAM: dict[str, Any] = {"fused": True}
 
 
@@ -181,6 +189,8 @@ class Learners:
         self.models = models
         self.layout: Layout = layout
         self.n_agents = n_agents
+        self.engine: Engine = "sb3"
+        self._stacked: StackedTD3 | None = None
 
     @classmethod
     def build(cls, obs_space: spaces.Box, act_space: spaces.Box, n_agents: int, layout: Layout,
@@ -191,8 +201,25 @@ class Learners:
         ``optimizer_kwargs`` go to each network's ``torch.optim.Adam`` (default
         :data:`FUSED_ADAM`; ``{}`` is SB3's default, the benchmark's baseline)."""
         n = n_agents if layout == "independent" else 1
-        return cls([_td3(obs_space, act_space, hp, seed + i, optimizer_kwargs)
-                    for i in range(n)], layout, n_agents)
+        learners = cls([_td3(obs_space, act_space, hp, seed + i, optimizer_kwargs)
+                        for i in range(n)], layout, n_agents)
+        learners.set_engine(hp.update_engine)
+        return learners
+
+    def set_engine(self, engine: Engine) -> None:
+        """Run later updates with ``engine`` (``"stacked"`` or ``"sb3"``)."""
+        if engine not in ("stacked", "sb3"):
+            raise ValueError(f"update engine must be 'stacked' or 'sb3', got {engine!r}")
+        if engine != self.engine:
+            self.sync()
+            self._stacked = None
+        self.engine = engine
+
+    def sync(self) -> None:
+        """Write the stacked engine's weights, targets, Adam states and update count into the
+        SB3 models (a no-op with the ``sb3`` engine)."""
+        if self._stacked is not None:
+            self._stacked.sync()
 
     # ------------------------------------------------------------------ acting
     def act(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
@@ -234,6 +261,12 @@ class Learners:
         out: dict[str, float] = {}
         if gradient_steps <= 0:
             return out
+        if self.engine == "stacked":
+            if self._stacked is None:
+                self._stacked = StackedTD3(self.models)
+            for name, per in self._stacked.train(gradient_steps, batch_size).items():
+                out.update({f"learner_{i}/{name}": v for i, v in enumerate(per)})
+            return out
         for i, m in enumerate(self.models):
             m.train(gradient_steps=gradient_steps, batch_size=batch_size)
             vals = m.logger.name_to_value
@@ -260,6 +293,8 @@ class Learners:
         import torch.nn.functional as F
         from stable_baselines3.common.utils import polyak_update
 
+        self.sync()
+        self._stacked = None  # rebuilt from the pre-trained models at the next update
         out: dict[str, float] = {}
         for i, m in enumerate(self.models):
             m.policy.set_training_mode(True)
@@ -293,6 +328,7 @@ class Learners:
     # ------------------------------------------------------------------ saving
     def save(self, path: str | Path, buffers_dir: str | Path | None = None) -> Path:
         """Write the policy archive to ``path`` (and, if given, each buffer to ``buffers_dir``)."""
+        self.sync()
         p = Path(path)
         with zipfile.ZipFile(p, "w", compression=zipfile.ZIP_DEFLATED) as zf:
             meta = {"format": POLICY_FORMAT, "layout": self.layout, "n_agents": self.n_agents,
@@ -318,6 +354,7 @@ def save_actors(learners: Learners, path: str | Path) -> Path:
     policies: ~0.14 MB per learner instead of 0.65). :func:`load_learners` reads it back with
     untrained critics, so it can act and be evaluated but not be trained further.
     """
+    learners.sync()
     p = Path(path)
     m0 = learners.models[0]
     obs_dim = int(m0.observation_space.shape[0])  # type: ignore[index]

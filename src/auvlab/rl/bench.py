@@ -2,10 +2,12 @@
 
 Records (one dict each, ``case`` first):
 
-* ``td3_updates``: SB3 TD3 gradient updates per second (actor 3 × 128, critics 2 × 128,
-  batch 64, one torch thread) on a filled replay buffer of data-collection-sized rows (D = 32),
-  with the fused Adam auvlab trains with, and ``td3_updates/sb3_adam`` with SB3's default Adam
-  (the baseline; ``x_sb3_adam`` is the ratio);
+* ``td3_updates``: TD3 gradient updates per second per learner (actor 3 × 128, critics
+  2 × 128, batch 64, one torch thread) on a filled replay buffer of data-collection-sized rows
+  (D = 32), as auvlab trains (the stacked engine, :mod:`auvlab.rl.stacked`); the baselines
+  ``td3_updates/sb3`` (SB3's ``TD3.train``, learner by learner, with the fused Adam) and
+  ``td3_updates/sb3_adam`` (SB3 with its default Adam); ``x_sb3`` and ``x_sb3_adam`` are the
+  ratios, measured in the same interleaved windows;
 * ``collect``: environment steps per second of acting and storing only (deterministic actor plus
   noise, no updates) on ``auvlab/DataCollection-v0`` (ES, S-surface, 2 AUVs, independent
   learners), for 1 and 8 batched environments;
@@ -14,6 +16,8 @@ Records (one dict each, ``case`` first):
 * ``paper_budget``: the wall time of the paper's full budget (1 M environment steps, plain TD3
   as ``auvlab reproduce --full`` trains it), projected from a measured stretch of its update
   phase (``projected_wall_h``; the issue's goal is < 3 h, the authors' code needs 40-45 h);
+  ``paper_budget/sb3`` is the same run with SB3's update and ``paper_budget/1env`` with one
+  environment instead of 8 (``x_sb3``, ``x_1env``: the ratios of step rates);
 * ``time_to_ssn/shipped`` and ``time_to_ssn/td3`` (not ``quick``): wall time until the
   periodic deterministic evaluation on data collection (S-surface, ES) reaches the target SSN
   (10 nodes per 1000-s episode, the issue's goal), or the 30-min budget runs out
@@ -42,17 +46,18 @@ __all__ = ["bench_train", "bench_updates", "bench_collect", "bench_paper_budget"
 
 
 def bench_updates(seconds: float = 3.0, n_agents: int = 1) -> list[dict[str, Any]]:
-    """SB3 TD3 updates per second per learner (paper networks, batch 64, one thread): as
-    auvlab trains (``td3_updates``, fused Adam) and with SB3's default Adam
-    (``td3_updates/sb3_adam``, the baseline); the best of three interleaved windows of
-    ``seconds / 3`` each; ``x_sb3_adam`` is the ratio."""
+    """TD3 updates per second per learner (paper networks, batch 64, one thread): as auvlab
+    trains (``td3_updates``: stacked engine), with SB3's update (``td3_updates/sb3``, fused
+    Adam) and with SB3's update and default Adam (``td3_updates/sb3_adam``); the best of three
+    interleaved windows of ``seconds / 3`` each; ``x_sb3`` and ``x_sb3_adam`` are the ratios."""
     th.set_num_threads(1)
-    hp = TD3Hyperparams()
     obs_space = spaces.Box(-1.0, 1.0, (32,), np.float32)
     act_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
-    cases = {"td3_updates": None, "td3_updates/sb3_adam": {}}
+    cases = {"td3_updates": ("stacked", None), "td3_updates/sb3": ("sb3", None),
+             "td3_updates/sb3_adam": ("sb3", {})}
     learners = {}
-    for case, opt in cases.items():
+    for case, (engine, opt) in cases.items():
+        hp = TD3Hyperparams(update_engine=engine)
         L = Learners.build(obs_space, act_space, n_agents, "independent", hp, seed=0,
                            optimizer_kwargs=opt)
         rng = np.random.default_rng(0)
@@ -64,8 +69,9 @@ def bench_updates(seconds: float = 3.0, n_agents: int = 1) -> list[dict[str, Any
     best = best_rates({case: lambda L=L: L.train(25, hp.batch_size)
                        for case, L in learners.items()}, 25, seconds / 3, 3)
     return [{"case": case, "learners": n_agents, "batch_size": hp.batch_size,
-             "net_arch": "3x128", "threads": th.get_num_threads(), "updates_per_s": rate,
-             "updates_per_s_total": rate * n_agents,
+             "net_arch": "3x128", "threads": th.get_num_threads(), "engine": cases[case][0],
+             "updates_per_s": rate, "updates_per_s_total": rate * n_agents,
+             "x_sb3": rate / best["td3_updates/sb3"],
              "x_sb3_adam": rate / best["td3_updates/sb3_adam"]} for case, rate in best.items()]
 
 
@@ -107,14 +113,18 @@ def bench_train_run(steps: int = 4000) -> dict[str, Any]:
             "updates_per_s": s["updates_per_s"], "wall_s": r.wall_s}
 
 
-def bench_paper_budget(steps: int = 3000, total_steps: int = 1_000_000) -> dict[str, Any]:
+def bench_paper_budget(steps: int = 3000, total_steps: int = 1_000_000,
+                       engine: str = "stacked", n_envs: int | None = None) -> dict[str, Any]:
     """Wall time of the paper's full training budget, projected from a measured stretch.
 
     Trains :func:`~auvlab.rl.zoo.paper_config` (what ``auvlab reproduce --full`` trains per
-    policy: plain TD3, ``paper`` profile, one update per environment step per learner, one
-    environment, 2 AUVs, S-surface, ES) through its warm-up and ``steps`` more steps, times the
+    policy: plain TD3, ``paper`` profile, one update per environment step per learner, 8 batched
+    environments, 2 AUVs, S-surface, ES) through its warm-up and ``steps`` more steps, times the
     steps after the warm-up, and projects ``total_steps`` at that rate. The projection leaves out
-    the periodic evaluations and checkpoints (20 of each in a 1 M-step run).
+    the periodic evaluations and checkpoints (20 of each in a 1 M-step run). ``engine`` (the
+    update engine) and ``n_envs`` change one thing each, for the baselines: ``"sb3"`` gives the
+    record ``paper_budget/sb3``, ``n_envs=1`` (the authors' single environment)
+    ``paper_budget/1env``.
     """
     from auvlab.rl.config import with_overrides
     from auvlab.rl.train import Progress, train
@@ -122,7 +132,10 @@ def bench_paper_budget(steps: int = 3000, total_steps: int = 1_000_000) -> dict[
 
     cfg = paper_config("data-collection-s-surface-es", steps=total_steps)
     warm = int(cfg.hyperparams["learning_starts"])
-    cfg = with_overrides(cfg, steps=warm + steps, eval_every=0, checkpoint_every=0)
+    case = "paper_budget" + ("" if engine == "stacked" else f"/{engine}") + (
+        "/1env" if n_envs == 1 else "")
+    cfg = with_overrides(cfg, steps=warm + steps, eval_every=0, checkpoint_every=0,
+                         n_envs=n_envs, hyperparams={**cfg.hyperparams, "update_engine": engine})
     mark: dict[str, float] = {}
 
     def hook(p: Progress) -> None:
@@ -132,8 +145,8 @@ def bench_paper_budget(steps: int = 3000, total_steps: int = 1_000_000) -> dict[
     with tempfile.TemporaryDirectory() as tmp:
         r = train(cfg, Path(tmp) / "run", on_progress=hook)
     rate = (r.steps - mark["step"]) / (time.perf_counter() - mark["t"])
-    return {"case": "paper_budget", "n_envs": 1, "n_auvs": 2, "updates_per_step": 1.0,
-            "learners": 2, "measured_steps": int(r.steps - mark["step"]),
+    return {"case": case, "engine": engine, "n_envs": cfg.n_envs, "n_auvs": 2,
+            "updates_per_step": 1.0, "learners": 2, "measured_steps": int(r.steps - mark["step"]),
             "steps_per_s": rate, "total_steps": total_steps,
             "projected_wall_h": total_steps / rate / 3600.0, "goal_h": 3.0}
 
@@ -186,12 +199,17 @@ def bench_time_to_ssn(recipe: str = "shipped", target_ssn: float = 10.0,
             "at_step": seen["at_step"], "budget_s": budget_s}
 
 
-def bench_train(quick: bool = False) -> list[dict[str, Any]]:
-    """Every training benchmark (``quick``: short windows, no time-to-SSN run)."""
+def bench_train(quick: bool = False, time_to_ssn: bool | None = None) -> list[dict[str, Any]]:
+    """Every training benchmark (``quick``: short windows; ``time_to_ssn``: run the two
+    time-to-SSN records, up to an hour; default: unless ``quick``)."""
     sec = 1.5 if quick else 5.0
+    n = 500 if quick else 3000
+    budget = [bench_paper_budget(n), bench_paper_budget(n, engine="sb3"),
+              bench_paper_budget(n, n_envs=1)]
+    budget[0]["x_sb3"] = budget[0]["steps_per_s"] / budget[1]["steps_per_s"]
+    budget[0]["x_1env"] = budget[0]["steps_per_s"] / budget[2]["steps_per_s"]
     records = [*bench_updates(sec, 1), *bench_updates(sec, 2), bench_collect(1, sec),
-               bench_collect(8, sec), bench_train_run(2000 if quick else 20_000),
-               bench_paper_budget(500 if quick else 3000)]
-    if not quick:
+               bench_collect(8, sec), bench_train_run(2000 if quick else 20_000), *budget]
+    if (not quick) if time_to_ssn is None else time_to_ssn:
         records += [bench_time_to_ssn("shipped"), bench_time_to_ssn("td3")]
     return records

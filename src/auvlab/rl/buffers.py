@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import torch as th
 from gymnasium import spaces
 from numpy.typing import NDArray
 from stable_baselines3.common.buffers import ReplayBuffer
@@ -98,6 +99,17 @@ class SeededReplayBuffer(ReplayBuffer):
         upper = self.buffer_size if self.full else self.pos
         flat = self.rng.integers(0, upper * self.n_envs, size=batch_size)
         t, e = flat // self.n_envs, flat % self.n_envs
+        if self.n_envs == 1:  # the trainer's flat rows: one index array, no copy into torch
+            data = (
+                self.observations[t, 0],
+                self.actions[t, 0],
+                self.next_observations[t, 0],
+                (self.dones[t, 0] * (1.0 - self.timeouts[t, 0])).reshape(-1, 1),
+                self.rewards[t, 0].reshape(-1, 1),
+            )
+            # fancy indexing made fresh arrays, so torch may share them; same values and
+            # dtypes as SB3's to_torch, which copies (device is always the CPU here)
+            return ReplayBufferSamples(*(th.from_numpy(x) for x in data))
         data = (
             self.observations[t, e],
             self.actions[t, e],

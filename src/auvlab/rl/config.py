@@ -90,6 +90,11 @@ class TD3Hyperparams(StrictModel):
     updates_per_step: float = Field(
         1.0, gt=0.0, le=64.0, description="gradient updates per environment step, per learner"
     )
+    update_engine: Literal["stacked", "sb3"] = Field(
+        "stacked", description="TD3 update: 'stacked' (auvlab.rl.stacked, every learner's "
+        "networks in one batched op per layer) or 'sb3' (SB3's TD3.train, learner by learner); "
+        "the same update to float32 rounding"
+    )
     net_arch: list[int] = Field(
         default_factory=lambda: [128, 128, 128], min_length=1, description="actor hidden layers"
     )

@@ -216,6 +216,7 @@ def resume(run_dir: str | Path, *, steps: int | None = None,
         raise ConfigError("steps", f"the checkpoint is at step {st.step}; ask for more steps")
     hp = TD3Hyperparams.model_validate(cfg.hyperparams)
     learners = load_learners(ck / "policy.zip", buffers_dir=ck)
+    learners.set_engine(hp.update_engine)
     th.set_rng_state(st.torch_rng)
     _truncate_csv(run / "progress.csv", st.step)
     _truncate_csv(run / "evaluations.csv", st.step)

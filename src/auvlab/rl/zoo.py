@@ -199,15 +199,19 @@ def shipped_config(name: str, steps: int | None = None, seed: int = 0) -> TrainC
 
 
 def paper_config(name: str, steps: int | None = None, seed: int = 0) -> TrainConfig:
-    """What ``auvlab reproduce --full`` trains a shipped name with: the paper's algorithm as the
-    paper ran it (plain TD3, uniform warm-up, no demonstrations, the authors' hyper-parameters
-    (``paper`` profile), one environment), evaluated and checkpointed every 50 000 steps.
+    """What ``auvlab reproduce --full`` trains a shipped name with: the paper's algorithm and
+    budget (plain TD3, uniform warm-up, no demonstrations, the authors' hyper-parameters
+    (``paper`` profile): one update per environment step per learner), evaluated and
+    checkpointed every 50 000 steps. The steps are collected from 8 batched environments
+    instead of the authors' one: the same number of steps and updates and the same update-to-data
+    ratio, in less wall time, because a batched step of 8 environments costs far less than 8
+    single steps (``auvlab bench train``: ``paper_budget`` against ``paper_budget/1env``).
 
     Raises:
         ConfigError: the name does not parse as ``<task>-<controller>-<sea>``.
     """
     return with_overrides(shipped_config(name, steps=steps, seed=seed), profile="paper",
-                          warmup="random", hyperparams={}, n_envs=1, eval_every=50_000,
+                          warmup="random", hyperparams={}, n_envs=8, eval_every=50_000,
                           checkpoint_every=50_000)
 
 
