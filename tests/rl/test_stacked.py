@@ -41,7 +41,7 @@ def _tensors(L: Learners) -> list[th.Tensor]:
     return out
 
 
-def _train_both(hp: TD3Hyperparams, updates: int, double: bool = False
+def _train_both(hp: TD3Hyperparams, updates: int, double: bool = False, per_call: int = 1
                 ) -> tuple[Learners, Learners]:
     a, b = _learners(hp.model_copy(update={"update_engine": "sb3"})), _learners(
         hp.model_copy(update={"update_engine": "stacked"}))
@@ -50,14 +50,16 @@ def _train_both(hp: TD3Hyperparams, updates: int, double: bool = False
             m.policy.double()
     for L in (a, b):
         th.manual_seed(7)
-        for _ in range(updates):  # one step per call: the same noise stream in both engines
-            L.train(1, 32)
+        for _ in range(updates // per_call):  # one step per call: the same noise stream
+            L.train(per_call, 32)
         L.sync()
     return a, b
 
 
-@pytest.mark.parametrize("bc_alpha", [0.0, 0.5])
-def test_stacked_equals_sb3_in_float64(monkeypatch: pytest.MonkeyPatch, bc_alpha: float) -> None:
+@pytest.mark.parametrize(("bc_alpha", "per_call", "noise"), [(0.0, 1, 0.3), (0.5, 1, 0.3),
+                                                              (0.0, 8, 0.0)])
+def test_stacked_equals_sb3_in_float64(monkeypatch: pytest.MonkeyPatch, bc_alpha: float,
+                                       per_call: int, noise: float) -> None:
     # float64 end to end, so that any difference is the algorithm's, not rounding's: SB3 casts
     # Box observations to float32 and the buffer stores float32, so both are widened here
     import stable_baselines3.common.policies as sb3_policies
@@ -66,10 +68,12 @@ def test_stacked_equals_sb3_in_float64(monkeypatch: pytest.MonkeyPatch, bc_alpha
     sample = SeededReplayBuffer.sample
     monkeypatch.setattr(SeededReplayBuffer, "sample", lambda self, n, env=None: (
         ReplayBufferSamples(*[None if t is None else t.double() for t in sample(self, n)])))
-    # large tau and target noise, so that a missing Polyak step or noise term shows at once
-    hp = TD3Hyperparams(bc_alpha=bc_alpha, tau=0.3, target_policy_noise=0.3)
-    a, b = _train_both(hp, 21, double=True)
-    assert a.n_updates == b.n_updates == 21
+    # large tau and target noise, so that a missing Polyak step or noise term shows at once;
+    # with several steps per call SB3 draws the noise learner by learner and the engine step
+    # by step, so that case runs without target noise
+    hp = TD3Hyperparams(bc_alpha=bc_alpha, tau=0.3, target_policy_noise=noise)
+    a, b = _train_both(hp, 24, double=True, per_call=per_call)
+    assert a.n_updates == b.n_updates == 24
     moved = max((p - q).abs().max().item() for p, q in zip(
         _tensors(a)[:8], [p.detach().double() for p in _learners(hp).models[0].policy.parameters()
                           ][:8], strict=True))
@@ -124,3 +128,14 @@ def test_engine_choice_is_validated() -> None:
 
     with pytest.raises(ConfigError, match="update_engine"):
         TrainConfig(steps=10, hyperparams={"update_engine": "fast"}).td3()
+
+
+def test_stacked_refuses_learners_it_cannot_stack() -> None:
+    L = _learners(TD3Hyperparams())
+    L.models[1].tau = 0.5
+    with pytest.raises(ValueError, match="must share"):
+        StackedTD3(L.models)
+    L.models[1].tau = L.models[0].tau
+    L.models[1].actor.optimizer.param_groups[0]["maximize"] = True
+    with pytest.raises(ValueError, match="plain Adam"):
+        StackedTD3(L.models)

@@ -15,7 +15,9 @@ Updates run SB3's ``TD3.train`` learner by learner (``update_engine = "sb3"``) o
 all learners at once with their networks stacked (:class:`~auvlab.rl.stacked.StackedTD3`, the
 same update to float32 rounding); the stacked engine writes everything back into the SB3
 models before they are saved or pre-trained, so archives, checkpoints and acting are the same
-either way.
+either way. Between those points it holds the newer state: code that changes an SB3 model's
+weights directly must call :meth:`Learners.sync` first and ``set_engine`` (or ``pretrain``)
+after, or the engine overwrites the change.
 
 A policy is saved as one ``.zip`` archive holding ``policy.json`` (layout, agent count) and one
 SB3 model archive per learner (``learner_<i>.zip``; ``TD3.load`` opens each).

@@ -99,7 +99,7 @@ class SeededReplayBuffer(ReplayBuffer):
         upper = self.buffer_size if self.full else self.pos
         flat = self.rng.integers(0, upper * self.n_envs, size=batch_size)
         t, e = flat // self.n_envs, flat % self.n_envs
-        if self.n_envs == 1:  # the trainer's flat rows: one index array, no copy into torch
+        if self.n_envs == 1 and self.device.type == "cpu":  # the trainer's flat rows
             data = (
                 self.observations[t, 0],
                 self.actions[t, 0],
@@ -107,8 +107,8 @@ class SeededReplayBuffer(ReplayBuffer):
                 (self.dones[t, 0] * (1.0 - self.timeouts[t, 0])).reshape(-1, 1),
                 self.rewards[t, 0].reshape(-1, 1),
             )
-            # fancy indexing made fresh arrays, so torch may share them; same values and
-            # dtypes as SB3's to_torch, which copies (device is always the CPU here)
+            # one index array, and fancy indexing made fresh arrays, so torch may share them
+            # instead of copying: the same values and dtypes as SB3's to_torch
             return ReplayBufferSamples(*(th.from_numpy(x) for x in data))
         data = (
             self.observations[t, e],

@@ -68,6 +68,8 @@ class _Batch(NamedTuple):
 
     @classmethod
     def of(cls, ds: Sequence[ReplayBufferSamples]) -> _Batch:
+        if any(d.discounts is not None for d in ds):
+            raise ValueError("StackedTD3 does not support n-step samples (discounts)")
         return cls(*(th.stack([getattr(d, f) for d in ds]) for f in (
             "observations", "actions", "next_observations", "rewards", "dones")))
 
@@ -111,6 +113,13 @@ def _adam(stack: _Stack, opts: Sequence[th.optim.Optimizer]) -> th.optim.Adam:
     the stack (``per`` = 2 for the twin critics).
     """
     g = opts[0].param_groups[0]
+    odd = {k: True for o in opts for k in ("maximize", "capturable", "differentiable",
+                                           "decoupled_weight_decay") if o.param_groups[0].get(k)}
+    same = ("lr", "betas", "eps", "weight_decay", "amsgrad")
+    if odd or any(len(o.param_groups) != 1 or any(o.param_groups[0][k] != g[k] for k in same)
+                  for o in opts):
+        raise ValueError("StackedTD3 supports one plain Adam param group per optimiser, with the "
+                         f"same settings for every learner (got {odd or 'differing groups'})")
     opt = th.optim.Adam(stack.params, lr=g["lr"], betas=g["betas"], eps=g["eps"],
                         weight_decay=g["weight_decay"], amsgrad=g["amsgrad"], fused=True)
     per = len(stack.layers[0]) // len(opts)
@@ -155,6 +164,10 @@ class StackedTD3:
         m0 = models[0]
         if any(m._n_updates != m0._n_updates for m in models):
             raise ValueError("StackedTD3: the learners have done different numbers of updates")
+        keys = ("gamma", "tau", "policy_delay", "target_policy_noise", "target_noise_clip",
+                "bc_alpha")
+        if any(getattr(m, k, None) != getattr(m0, k, None) for m in models for k in keys):
+            raise ValueError(f"StackedTD3: the learners must share {', '.join(keys)}")
         self.models = list(models)
         self.n = len(models)
         self.n_updates = int(m0._n_updates)
