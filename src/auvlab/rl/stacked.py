@@ -3,21 +3,22 @@
 The update is SB3's ``TD3.train`` (Fujimoto et al. 2018: target policy smoothing, clipped
 double-Q, delayed actor and Polyak targets), with the TD3+BC actor loss of
 :class:`~auvlab.rl.agents.TD3BC` when ``bc_alpha > 0``. Only the arithmetic is laid out
-differently: layer l of the N actors is one (N, out, in) weight tensor, layer l of the 2N
-critics (learner i's twin critics at rows 2i and 2i + 1) one (2N, out, in), and each layer of
-all of them is one ``baddbmm``. Why: on this 2-core CPU the paper's networks (actor 3 × 128,
-critics 2 × 128, batch 64) are so small that an SB3 update is bound by per-operation overhead,
-and SB3 runs the four critics of two learners and their optimisers one by one (`auvlab bench
-train`: ``td3_updates`` against ``td3_updates/sb3``, the same run).
+differently: layer l of the N actors is one (N, in, out) weight tensor, layer l of the 2N
+critics (learner i's twin critics at rows 2i and 2i + 1) one (2N, in, out), each layer of all of
+them is one ``baddbmm``, and each stack has one fused Adam step. Why: on this 2-core CPU the
+paper's networks (actor 3 × 128, critics 2 × 128, batch 64) are so small that an SB3 update is
+bound by per-operation overhead, and SB3 runs the four critics of two learners and their
+optimisers one by one (`auvlab bench train`: ``td3_updates`` against ``td3_updates/sb3``, the
+same run).
 
-The SB3 models stay the record. :class:`StackedTD3` is built from them (weights, target
-weights, Adam moments and step, update count), and :meth:`StackedTD3.sync` writes all of it
-back, so saving, checkpoints, resuming and acting keep using SB3's objects unchanged. For the
-same replay samples and the same target noise, one stacked update equals SB3's to float32
-rounding (``tests/rl/test_stacked.py``). With one gradient step per call (the training loop's
-one update per environment step) it also draws the target noise from torch's generator in
-SB3's order (learner by learner), so the random streams are the same; with several steps per
-call SB3 draws all steps of learner 0 first, this engine step by step.
+The SB3 models stay the record. :class:`StackedTD3` is built from them (weights, target weights,
+Adam moments and step, update count), and :meth:`StackedTD3.sync` writes all of it back, so
+saving, checkpoints, resuming and acting keep using SB3's objects unchanged. For the same replay
+samples and the same target noise, the stacked updates equal SB3's exactly in float64 and to
+rounding in float32 (``tests/rl/test_stacked.py``). With one gradient step per call (one
+environment and one update per step) it also draws the target noise from torch's
+generator in SB3's order (learner by learner), so the random streams are the same; with several
+steps per call SB3 draws all steps of learner 0 first, this engine step by step.
 """
 
 from __future__ import annotations
@@ -48,10 +49,11 @@ def _linears(net: nn.Sequential, last: type[nn.Module] | None) -> list[nn.Linear
 
 def _mlp(x: th.Tensor, ws: Sequence[th.Tensor], bs: Sequence[th.Tensor], tanh: bool = False
          ) -> th.Tensor:
-    """x (M, B, in) -> (M, B, out) through stacked layers (ReLU between them, tanh after)."""
+    """x (M, B, in) -> (M, B, out) through stacked layers: weights (M, in, out), biases
+    (M, 1, out), ReLU between them, tanh after."""
     last = len(ws) - 1
     for k, (w, b) in enumerate(zip(ws, bs, strict=True)):
-        x = th.baddbmm(b, x, w.mT)
+        x = th.baddbmm(b, x, w)
         if k < last:
             x = th.relu(x)
     return th.tanh(x) if tanh else x
@@ -74,14 +76,25 @@ class _Batch(NamedTuple):
             "observations", "actions", "next_observations", "rewards", "dones")))
 
 
+def _to_stack(t: th.Tensor) -> th.Tensor:
+    """A module tensor (a Linear weight (out, in) or bias (out,), or an Adam moment of one) in
+    the stack's layout: weight (in, out), bias (1, out)."""
+    return t.T if t.dim() == 2 else t[None]
+
+
 class _Stack:
-    """M MLPs of one architecture: weights (M, out, in) and biases (M, 1, out) per layer."""
+    """M MLPs of one architecture: weights (M, in, out) and biases (M, 1, out) per layer.
+
+    Weights are stored transposed against ``nn.Linear`` so that ``x @ w`` needs no transpose
+    and each weight gradient comes out of the backward pass in its parameter's own layout
+    (a transposed one would be copied by autograd into that layout at every update).
+    """
 
     def __init__(self, nets: Sequence[Sequence[nn.Linear]], grad: bool) -> None:
         self.layers = [tuple(layer) for layer in zip(*nets, strict=True)]
-        self.w = [th.stack([m.weight.detach() for m in ms]).clone().requires_grad_(grad)
+        self.w = [th.stack([_to_stack(m.weight.detach()) for m in ms]).requires_grad_(grad)
                   for ms in self.layers]
-        self.b = [th.stack([m.bias.detach()[None] for m in ms]).clone().requires_grad_(grad)
+        self.b = [th.stack([_to_stack(m.bias.detach()) for m in ms]).requires_grad_(grad)
                   for ms in self.layers]
 
     @property
@@ -102,7 +115,7 @@ class _Stack:
         """Copy the stacked values into the modules."""
         for ms, w, b in zip(self.layers, self.w, self.b, strict=True):
             for i, m in enumerate(ms):
-                m.weight.copy_(w[i])
+                m.weight.copy_(w[i].T)
                 m.bias.copy_(b[i, 0])
 
 
@@ -133,7 +146,7 @@ def _adam(stack: _Stack, opts: Sequence[th.optim.Optimizer]) -> th.optim.Adam:
         st = {"step": states[0]["step"].detach().clone().to(th.float32)}
         for key in states[0]:
             if key != "step":
-                st[key] = th.stack([s[key].reshape(p.shape[1:]) for s in states]).clone()
+                st[key] = th.stack([_to_stack(s[key]) for s in states])
         opt.state[p] = st
     return opt
 
@@ -148,8 +161,50 @@ def _write_adam(stack: _Stack, opt: th.optim.Adam, opts: Sequence[th.optim.Optim
         for j in range(len(stack.layers[0])):
             mp = stack.modules_params(j)[k]
             opts[j // per].state[mp] = {key: (v.detach().clone() if key == "step"
-                                              else v[j].reshape(mp.shape).detach().clone())
+                                              else (v[j].T if mp.dim() == 2 else v[j, 0])
+                                              .detach().clone(memory_format=th.contiguous_format))
                                         for key, v in st.items()}
+
+
+class _FusedStep:
+    """torch's fused Adam step on ``opt``'s one parameter group, without
+    ``Optimizer.step``'s per-call bookkeeping.
+
+    It does what ``torch.optim.adam._fused_adam`` does for CPU tensors of one dtype: add 1 to
+    every step count, then one ``aten::_fused_adam_`` call. At these sizes the bookkeeping
+    (hooks, profiler ranges, regrouping the tensors) costs more than the fused kernel. The state
+    lives in ``opt.state`` as torch keeps it (missing entries are initialised here as torch's
+    first step would), so it moves in and out as before. The gradients are cleared after the
+    step (``zero_grad``'s set-to-None).
+    """
+
+    def __init__(self, opt: th.optim.Adam) -> None:
+        g = opt.param_groups[0]
+        self.params = list(g["params"])
+        self.kw = {"lr": g["lr"], "beta1": g["betas"][0], "beta2": g["betas"][1],
+                   "weight_decay": g["weight_decay"], "eps": g["eps"], "amsgrad": g["amsgrad"],
+                   "maximize": False, "grad_scale": None, "found_inf": None}
+        for p in self.params:
+            st = opt.state[p]
+            if not st:
+                st["step"] = th.zeros((), dtype=th.float32)
+                st["exp_avg"] = th.zeros_like(p, memory_format=th.preserve_format)
+                st["exp_avg_sq"] = th.zeros_like(p, memory_format=th.preserve_format)
+                if g["amsgrad"]:
+                    st["max_exp_avg_sq"] = th.zeros_like(p, memory_format=th.preserve_format)
+        self.state = [opt.state[p] for p in self.params]
+
+    @th.no_grad()
+    def __call__(self) -> None:
+        steps = [st["step"] for st in self.state]
+        th._foreach_add_(steps, 1)
+        th._fused_adam_(self.params, [p.grad for p in self.params],
+                        [st["exp_avg"] for st in self.state],
+                        [st["exp_avg_sq"] for st in self.state],
+                        [st["max_exp_avg_sq"] for st in self.state] if self.kw["amsgrad"] else [],
+                        steps, **self.kw)
+        for p in self.params:
+            p.grad = None
 
 
 class StackedTD3:
@@ -185,6 +240,8 @@ class StackedTD3:
             critic_targets, False)
         self.actor_opt = _adam(self.actor, [m.actor.optimizer for m in models])
         self.critic_opt = _adam(self.critic, [m.critic.optimizer for m in models])
+        self._actor_step, self._critic_step = _FusedStep(self.actor_opt), _FusedStep(
+            self.critic_opt)
         # critic 0 of each learner (rows 0, 2, ...), detached: the actor loss needs no critic
         # gradient; views, so they see every in-place optimiser and Polyak step
         self._q1 = ([w.detach()[0::2] for w in self.critic.w],
@@ -210,19 +267,16 @@ class StackedTD3:
             batch = _Batch.of([m.replay_buffer.sample(batch_size)  # type: ignore[union-attr]
                                for m in self.models])
             per = self.critic_loss(batch)
-            self.critic_opt.zero_grad()
-            per.sum().backward()
-            self.critic_opt.step()
+            per.sum().backward(inputs=self.critic.params)
+            self._critic_step()
             critic_losses.append(per.detach())
             if self.n_updates % self.delay == 0:
                 per = self.actor_loss(batch)
                 # gradients of the actors only (SB3 also fills the critics', then zeroes them);
                 # backward, not autograd.grad: it gives each .grad its parameter's layout, which
-                # the fused Adam reads as flat memory (a transposed-stride gradient of w.mT would
-                # be read in the wrong order)
-                self.actor_opt.zero_grad()
+                # the fused Adam reads as flat memory
                 per.sum().backward(inputs=self.actor.params)
-                self.actor_opt.step()
+                self._actor_step()
                 actor_losses.append(per.detach())
                 with th.no_grad():
                     for src, dst in ((self.critic, self.critic_target),
