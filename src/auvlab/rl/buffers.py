@@ -98,18 +98,9 @@ class SeededReplayBuffer(ReplayBuffer):
         """``batch_size`` transitions drawn uniformly (with replacement) over all stored ones."""
         upper = self.buffer_size if self.full else self.pos
         flat = self.rng.integers(0, upper * self.n_envs, size=batch_size)
-        t, e = flat // self.n_envs, flat % self.n_envs
-        if self.n_envs == 1 and self.device.type == "cpu":  # the trainer's flat rows
-            data = (
-                self.observations[t, 0],
-                self.actions[t, 0],
-                self.next_observations[t, 0],
-                (self.dones[t, 0] * (1.0 - self.timeouts[t, 0])).reshape(-1, 1),
-                self.rewards[t, 0].reshape(-1, 1),
-            )
-            # one index array, and fancy indexing made fresh arrays, so torch may share them
-            # instead of copying: the same values and dtypes as SB3's to_torch
-            return ReplayBufferSamples(*(th.from_numpy(x) for x in data))
+        t = flat // self.n_envs
+        # the trainer's flat rows (one slot): a scalar slot index, so one index array
+        e = 0 if self.n_envs == 1 else flat % self.n_envs
         data = (
             self.observations[t, e],
             self.actions[t, e],
@@ -117,4 +108,8 @@ class SeededReplayBuffer(ReplayBuffer):
             (self.dones[t, e] * (1.0 - self.timeouts[t, e])).reshape(-1, 1),
             self.rewards[t, e].reshape(-1, 1),
         )
+        if self.device.type == "cpu":
+            # fancy indexing made fresh arrays, so torch may share them instead of copying:
+            # the same values and dtypes as SB3's to_torch
+            return ReplayBufferSamples(*(th.from_numpy(x) for x in data))
         return ReplayBufferSamples(*tuple(map(self.to_torch, data)))

@@ -82,6 +82,12 @@ def _to_stack(t: th.Tensor) -> th.Tensor:
     return t.T if t.dim() == 2 else t[None]
 
 
+def _from_stack(t: th.Tensor, module_dim: int) -> th.Tensor:
+    """One net's slice of a stacked tensor back in the module's layout (inverse of
+    :func:`_to_stack`; ``module_dim`` 2 for a weight, 1 for a bias)."""
+    return t.T if module_dim == 2 else t[0]
+
+
 class _Stack:
     """M MLPs of one architecture: weights (M, in, out) and biases (M, 1, out) per layer.
 
@@ -115,8 +121,8 @@ class _Stack:
         """Copy the stacked values into the modules."""
         for ms, w, b in zip(self.layers, self.w, self.b, strict=True):
             for i, m in enumerate(ms):
-                m.weight.copy_(w[i].T)
-                m.bias.copy_(b[i, 0])
+                m.weight.copy_(_from_stack(w[i], 2))
+                m.bias.copy_(_from_stack(b[i], 1))
 
 
 def _adam(stack: _Stack, opts: Sequence[th.optim.Optimizer]) -> th.optim.Adam:
@@ -155,15 +161,13 @@ def _write_adam(stack: _Stack, opt: th.optim.Adam, opts: Sequence[th.optim.Optim
     """Write the stacked Adam moments and step back into each learner's own optimiser."""
     per = len(stack.layers[0]) // len(opts)
     for k, p in enumerate(stack.params):
-        st = opt.state.get(p)
-        if not st:
-            continue
+        st = opt.state[p]  # always filled: _FusedStep initialises it
         for j in range(len(stack.layers[0])):
             mp = stack.modules_params(j)[k]
-            opts[j // per].state[mp] = {key: (v.detach().clone() if key == "step"
-                                              else (v[j].T if mp.dim() == 2 else v[j, 0])
-                                              .detach().clone(memory_format=th.contiguous_format))
-                                        for key, v in st.items()}
+            opts[j // per].state[mp] = {
+                key: v.detach().clone() if key == "step" else _from_stack(v[j], mp.dim())
+                .detach().clone(memory_format=th.contiguous_format)
+                for key, v in st.items()}
 
 
 class _FusedStep:
