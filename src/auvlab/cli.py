@@ -215,6 +215,20 @@ def train_shipped_cmd(
     typer.echo(json.dumps([{"name": e.name, **e.mean} for e in m.policies], indent=2))
 
 
+@app.command("rescore-policies")
+@cli_errors
+def rescore_policies_cmd(
+    names: Annotated[list[str] | None, typer.Argument(help="Policy names (default: all)")] = None,
+    manifest: Annotated[Path | None, typer.Option(
+        help="Manifest file (default: the package's data/policies/manifest.json)")] = None,
+) -> None:
+    """Re-evaluate the shipped policies on this code; rewrite their scores, not their files."""
+    from auvlab.rl.zoo import rescore_shipped
+
+    m = rescore_shipped(names, manifest)
+    typer.echo(json.dumps([{"name": e.name, **e.mean} for e in m.policies], indent=2))
+
+
 @app.command("policies")
 @cli_errors
 def policies_cmd(

@@ -16,10 +16,12 @@ from auvlab.rl.evaluate import evaluate
 from auvlab.rl.train import train
 from auvlab.rl.zoo import (
     MANIFEST_FORMAT,
+    QUICK_EVAL,
     SHIPPED,
     PolicyEntry,
     load_policy,
     read_manifest,
+    rescore_shipped,
     shipped_config,
 )
 
@@ -71,6 +73,23 @@ def test_unknown_name_lists_known(tmp_path: Path) -> None:
     with pytest.raises(ConfigError) as exc:
         load_policy("data-collection-pid-es", manifest=m)
     assert exc.value.field == "policy" and "data-collection-ideal-calm" in str(exc.value)
+
+
+def test_rescore_rewrites_scores_not_the_file(tmp_path: Path) -> None:
+    m = _fake_manifest(tmp_path)
+    entry = read_manifest(m).policies[0]
+    archive = (m.parent / entry.file).read_bytes()
+    stale = entry.model_copy(update={"mean": {**entry.mean, "return": -1e9}})
+    m.write_text(json.dumps({"format": MANIFEST_FORMAT, "policies": [stale.model_dump(
+        mode="json")]}))
+    new = rescore_shipped(manifest=m).policies[0]
+    assert new.mean == pytest.approx(entry.mean, abs=0.0)  # the same episodes, measured again
+    assert new.scored_with is not None and "numpy" in new.scored_with
+    assert new.quick is not None and new.quick.episodes == QUICK_EVAL["episodes"]
+    assert (m.parent / entry.file).read_bytes() == archive
+    assert read_manifest(m).policies[0] == new
+    with pytest.raises(ConfigError, match="data-collection-pid-es"):
+        rescore_shipped(["data-collection-pid-es"], manifest=m)
 
 
 def test_shipped_names_parse() -> None:

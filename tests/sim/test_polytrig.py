@@ -1,4 +1,4 @@
-"""The inline polynomial cos / sincos / exp(-u) against libm (auvlab.sim.polytrig)."""
+"""The inline polynomial cos / sincos / exp(+-u) against libm (auvlab.sim.polytrig)."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from auvlab.control.s_surface import s_surface
-from auvlab.sim.polytrig import cos_poly, exp_neg_poly, sincos_poly
+from auvlab.sim.polytrig import cos_poly, exp_pm_poly, sincos_poly
 
 
 @pytest.mark.parametrize("span", [math.pi, 10.0, 1e3])
@@ -22,9 +22,15 @@ def test_sincos_and_cos_match_libm(span: float) -> None:
     assert math.isnan(sincos_poly(math.nan)[0]) and math.isnan(cos_poly(math.inf))
 
 
-def test_exp_neg_relative_error() -> None:
-    for u in np.linspace(0.0, 40.0, 2001):
-        assert abs(exp_neg_poly(u) / math.exp(-u) - 1.0) < 2e-14
+def test_exp_pm_relative_error() -> None:
+    edges = (np.arange(1, 80) - 0.5) * math.log(2)  # where the reduction's n changes
+    u = np.concatenate([np.linspace(0.0, 40.0, 4001), np.linspace(40.0, 700.0, 661),
+                        edges * (1 - 1e-15), edges * (1 + 1e-15)])
+    for v in u:
+        dn, up = exp_pm_poly(v)
+        assert abs(dn / math.exp(-v) - 1.0) < 2e-15 and abs(up / math.exp(v) - 1.0) < 2e-15
+    assert exp_pm_poly(0.0) == (1.0, 1.0)
+    assert all(math.isnan(x) for x in exp_pm_poly(math.nan))
 
 
 def test_s_surface_is_paper_eq8() -> None:

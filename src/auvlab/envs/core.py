@@ -44,6 +44,7 @@ from auvlab.config import validate
 from auvlab.control import base as cb
 from auvlab.control.registry import make_controller
 from auvlab.envs.config import EnvOptions
+from auvlab.envs.draws import poisson_rows
 from auvlab.envs.kernels import (
     assemble_observation,
     env_substeps,
@@ -140,13 +141,10 @@ class _RowGenerators:
         self.active = active
 
     def poisson(self, lam: Any) -> NDArray[np.int64]:
-        lam = np.asarray(lam)
+        lam = np.asarray(lam, dtype=np.float64)
         if lam.shape[0] != len(self.gens):
             raise ConfigError("rng", f"poisson: env axis 0 expected, got shape {lam.shape}")
-        out = np.zeros(lam.shape, dtype=np.int64)
-        for e in np.flatnonzero(self.active):
-            out[e] = self.gens[e].poisson(lam[e])
-        return out
+        return poisson_rows(self.gens, lam, self.active)
 
     def random(self, size: tuple[int, ...]) -> F64:
         size = tuple(np.atleast_1d(size))

@@ -118,6 +118,9 @@ class PolicyEntry(StrictModel):
         default_factory=dict, description="metric -> [min, max] over the evaluation episodes"
     )
     quick: QuickEval | None = Field(None, description="the short evaluation tests replay")
+    scored_with: dict[str, str] | None = Field(
+        None, description="versions of a rescoring after training (auvlab rescore-policies): "
+                          "the scores are this code's, the file is unchanged")
 
 
 class Manifest(StrictModel):
@@ -253,7 +256,7 @@ def train_shipped(names: Sequence[str], out: str | Path, *, steps: int | None = 
         The manifest after the last update (entries for other names are kept).
     """
     from auvlab.rl.agents import save_actors
-    from auvlab.rl.evaluate import atomic_write_text, play_episodes
+    from auvlab.rl.evaluate import atomic_write_text
     from auvlab.rl.train import train, versions
 
     out = Path(out)
@@ -279,11 +282,6 @@ def train_shipped(names: Sequence[str], out: str | Path, *, steps: int | None = 
         dst = out / f"{name}.zip"
         save_actors(load_learners(best), dst)
         atomic_write_text(out / f"{name}.toml", dump_toml(cfg))
-        shipped = load_learners(dst)  # score exactly what ships
-        rows, mean, std, _ = play_episodes(cfg, EVAL_EPISODES, EVAL_SEED, shipped)
-        q = dict(QUICK_EVAL)
-        q_rows, q_mean, _, _ = play_episodes(with_overrides(cfg, episode_s=q["episode_s"]),
-                                             q["episodes"], q["seed"], shipped)
         entry = PolicyEntry(
             name=name, file=dst.name, task=cfg.task, controller=cfg.controller,
             sea=cfg.sea, n_auvs=cfg.n_auvs, seed=cfg.seed, steps=cfg.steps,
@@ -293,8 +291,53 @@ def train_shipped(names: Sequence[str], out: str | Path, *, steps: int | None = 
                     + f"  (= auvlab.rl.zoo.train_shipped([{name!r}], out=..., steps={steps!r}, "
                       f"seed={seed}))",
             versions=versions(), wall_s=round(wall, 1), shipped_from=src,
-            file_bytes=dst.stat().st_size, mean=mean, std=std, score_range=_range(rows),
-            quick=QuickEval(**q, mean=q_mean, score_range=_range(q_rows)),
+            file_bytes=dst.stat().st_size, **_scores(cfg, dst, EVAL_EPISODES, EVAL_SEED),
         )
         manifest = _update_manifest(mpath, entry)
     return manifest
+
+
+def _scores(cfg: TrainConfig, file: Path, episodes: int, seed: int) -> dict[str, Any]:
+    """The manifest's score fields for the policy archive ``file`` trained with ``cfg``:
+    ``episodes`` evaluation episodes from ``seed``, and the :data:`QUICK_EVAL` replay."""
+    from auvlab.rl.evaluate import play_episodes
+
+    shipped = load_learners(file)  # score exactly what ships
+    rows, mean, std, _ = play_episodes(cfg, episodes, seed, shipped)
+    q = dict(QUICK_EVAL)
+    q_rows, q_mean, _, _ = play_episodes(with_overrides(cfg, episode_s=q["episode_s"]),
+                                         q["episodes"], q["seed"], shipped)
+    return {"mean": mean, "std": std, "score_range": _range(rows),
+            "quick": QuickEval(**q, mean=q_mean, score_range=_range(q_rows))}
+
+
+def rescore_shipped(names: Sequence[str] | None = None,
+                    manifest: str | Path | None = None) -> Manifest:
+    """Re-evaluate shipped policies on this code and rewrite their scores (not their files).
+
+    For a change that moves the simulation's numbers (a faster polynomial rounds differently,
+    say): the policy files stay as trained, the 10-episode scores and the quick replay that the
+    tests check are measured again, and ``scored_with`` records the versions that measured them.
+
+    Args:
+        names: policy names (default: every entry of the manifest).
+        manifest: the manifest file (default: the package's).
+
+    Returns:
+        The manifest after the last update.
+    """
+    from auvlab.rl.train import versions
+
+    mpath = Path(manifest) if manifest is not None else default_manifest_path()
+    current = read_manifest(mpath)
+    entries = {e.name: e for e in current.policies}
+    unknown = sorted(set(names or ()) - set(entries))
+    if unknown:
+        raise ConfigError("names", f"not in {mpath}: {', '.join(unknown)}")
+    for name in names or list(entries):
+        e = entries[name]
+        cfg = validate(TrainConfig, e.config, prefix=f"{name}.config")
+        scores = _scores(cfg, mpath.parent / e.file, e.eval_episodes, e.eval_seed)
+        current = _update_manifest(mpath, e.model_copy(update={
+            **scores, "scored_with": versions()}))
+    return current

@@ -1,16 +1,20 @@
-"""Branch-free polynomial cos, sin-and-cos and exp(-u) for the numba kernels.
+"""Branch-free polynomial cos, sin-and-cos and exp(+-u) for the numba kernels.
 
 libm's ``sin``/``cos``/``exp`` are out-of-line calls: they block LLVM's vectorisation of the wave
-component sum (:mod:`auvlab.sim.sea.kernels`) and cost ~17 ns each in a scalar control law (an
-angle away from 0, on this 2-core machine), where the whole law should cost well under a vehicle
-sub-step. These inline polynomials are accurate to a few ulp after range reduction.
+component sum (:mod:`auvlab.sim.sea.kernels`) and cost ~17 ns each in a scalar kernel (an angle
+away from 0, on this 2-core machine). These inline polynomials are accurate to a few ulp after
+range reduction.
 
 Reduction (shared): ``x = 2 pi n + r`` with r in [-pi, pi] (2 pi split into a double and its
-rounding error, Cody-Waite), then the half angle ``s = r / 2`` in [-pi/2, pi/2], where the Taylor
-series of sin to degree 23 and of cos to degree 22 truncate below 2e-18 and 5e-20. Then
-``cos r = 1 - 2 sin^2 s`` and ``sin r = 2 sin s cos s``. Absolute error ~1e-15 for |x| < 10 rad,
-growing like ulp(x) beyond (9e-13 at |x| = 1e4 rad), which is the rounding a float64 angle of
-that size carries anyway.
+rounding error, Cody-Waite), then the half angle ``s = r / 2`` in [-pi/2, pi/2], where
+near-minimax polynomials (Chebyshev fits in s^2, ``mpmath.chebyfit``, of degree 8: sin to degree
+17, cos to degree 16) are within 3e-17 and 6e-17. Then ``cos r = 1 - 2 sin^2 s`` and
+``sin r = 2 sin s cos s``. Absolute error ~2e-15 for |x| < 10 rad, growing like ulp(x) beyond
+(9e-13 at |x| = 1e4 rad), which is the rounding a float64 angle of that size carries anyway.
+Every polynomial is evaluated in Estrin's form (powers w, w^2, w^4 of w = s^2 and independent
+pairs), so its dependency chain is ~5 multiply-adds deep instead of 9-12: in the wave sum,
+where the loop is vectorised and latency-bound, this and :func:`exp_pm_poly` (no division)
+made the water-velocity query ~1.4x faster than Horner's form with Taylor coefficients.
 """
 
 from __future__ import annotations
@@ -18,14 +22,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
-__all__ = ["cos_poly", "sincos_poly", "exp_neg_poly"]
+__all__ = ["cos_poly", "sincos_poly", "exp_pm_poly"]
 
 _INV_TWO_PI = 1.0 / (2.0 * math.pi)
 _TWO_PI = 2.0 * math.pi
 _TWO_PI_LO = 2.4492935982947064e-16  # 2*pi - float(2*pi)
-_EXP_SHIFT = 1.0 / 64.0
+_LOG2E = 1.4426950408889634
+_LN2_HI = 0.6931471803691238  # ln 2 split (fdlibm): n * _LN2_HI is exact for |n| < 2^20
+_LN2_LO = 1.9082149292705877e-10
+_MAGIC = 6755399441055744.0  # 1.5 * 2^52: an integer below 2^31 added to it sits in the low bits
+_MAGIC_BITS = 0x4338000000000000
 
 
 @njit(cache=True, inline="always")
@@ -37,38 +47,30 @@ def _half_angle(x: float) -> float:
 
 @njit(cache=True, inline="always")
 def _sin_small(s: float) -> float:
-    """sin s for |s| <= pi/2: Taylor series to degree 23 (truncation < 2e-18)."""
-    s2 = s * s
-    p = -3.868170170630684e-23  # -1/23!
-    p = p * s2 + 1.9572941063391263e-20  # 1/21!
-    p = p * s2 - 8.22063524662433e-18  # -1/19!
-    p = p * s2 + 2.8114572543455206e-15  # 1/17!
-    p = p * s2 - 7.647163731819816e-13  # -1/15!
-    p = p * s2 + 1.6059043836821613e-10  # 1/13!
-    p = p * s2 - 2.505210838544172e-08  # -1/11!
-    p = p * s2 + 2.7557319223985893e-06  # 1/9!
-    p = p * s2 - 0.0001984126984126984  # -1/7!
-    p = p * s2 + 0.008333333333333333  # 1/5!
-    p = p * s2 - 0.16666666666666666  # -1/3!
-    return s + s * s2 * p
+    """sin s for |s| <= pi/2: s P(s^2), P near-minimax of degree 8 (sin degree 17; < 3e-17)."""
+    w = s * s
+    w2 = w * w
+    w4 = w2 * w2
+    p = ((1.0 - 0.16666666666666666 * w) + w2 * (0.008333333333333186
+                                                - 0.00019841269841208676 * w))
+    p += w4 * ((2.7557319211229606e-06 - 2.505210689056952e-08 * w)
+               + w2 * (1.605894087848656e-10 - 7.643026557971632e-13 * w))
+    p += (w4 * w4) * 2.7215749422983443e-15
+    return s * p
 
 
 @njit(cache=True, inline="always")
 def _cos_small(s: float) -> float:
-    """cos s for |s| <= pi/2: Taylor series to degree 22 (truncation < 5e-20)."""
-    s2 = s * s
-    p = 8.896791392450574e-22  # 1/22!
-    p = -p * s2 + 4.110317623312165e-19  # 1/20!
-    p = -p * s2 + 1.5619206968586225e-16  # 1/18!
-    p = -p * s2 + 4.779477332387385e-14  # 1/16!
-    p = -p * s2 + 1.1470745597729725e-11  # 1/14!
-    p = -p * s2 + 2.08767569878681e-09  # 1/12!
-    p = -p * s2 + 2.755731922398589e-07  # 1/10!
-    p = -p * s2 + 2.48015873015873e-05  # 1/8!
-    p = -p * s2 + 0.001388888888888889  # 1/6!
-    p = -p * s2 + 0.041666666666666664  # 1/4!
-    p = -p * s2 + 0.5  # 1/2!
-    return 1.0 - s2 * p
+    """cos s for |s| <= pi/2: near-minimax polynomial of degree 8 in s^2 (< 6e-17)."""
+    w = s * s
+    w2 = w * w
+    w4 = w2 * w2
+    p = ((1.0 - 0.4999999999999997 * w) + w2 * (0.04166666666666388
+                                               - 0.001388888888877299 * w))
+    p += w4 * ((2.4801587277414926e-05 - 2.755731639102575e-07 * w)
+               + w2 * (2.0876561839933163e-09 - 1.1462901901757276e-11 * w))
+    p += (w4 * w4) * 4.608977003001797e-14
+    return p
 
 
 @njit(cache=True, inline="always")
@@ -86,34 +88,50 @@ def sincos_poly(x: float) -> tuple[float, float]:
     return 2.0 * sn * _cos_small(s), 1.0 - 2.0 * sn * sn
 
 
-@njit(cache=True, inline="always")
-def exp_neg_poly(u: float) -> float:
-    """exp(-u) for u in [0, 40] without libm: Taylor of exp(-u/64) (degree 16), squared 6 times.
+@intrinsic
+def _f64_from_bits(typingctx, b):  # type: ignore[no-untyped-def]
+    """The float64 whose IEEE-754 bits are the int64 ``b`` (an LLVM bitcast: free, vectorises)."""
+    if not isinstance(b, types.Integer):
+        return None
 
-    Relative error < ~1e-14 (64 x the error of the inner series).
+    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return types.float64(types.int64), codegen
+
+
+@intrinsic
+def _bits_from_f64(typingctx, x):  # type: ignore[no-untyped-def]
+    """The IEEE-754 bits of the float64 ``x`` as an int64 (an LLVM bitcast)."""
+    if not isinstance(x, types.Float):
+        return None
+
+    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return types.int64(types.float64), codegen
+
+
+@njit(cache=True, inline="always")
+def exp_pm_poly(u: float) -> tuple[float, float]:
+    """(exp(-u), exp(u)) for u in [0, 700] without libm or a division.
+
+    ``u = n ln 2 + r``, |r| <= ln 2 / 2 (Cody-Waite, n found with ``floor``, which survives
+    fast-math reassociation where the add-a-magic-number rounding would not); e^r = E(r^2) + r
+    O(r^2) from a near-minimax polynomial of degree 11 (< 2e-17 relative), so e^-r = E - r O
+    comes free; 2^n and 2^-n are built in the exponent bits. Relative error < ~1e-15.
     """
-    v = u * _EXP_SHIFT
-    p = 4.779477332387385e-14  # 1/16!
-    p = -p * v + 7.647163731819816e-13  # 1/15!
-    p = -p * v + 1.1470745597729725e-11  # 1/14!
-    p = -p * v + 1.6059043836821613e-10  # 1/13!
-    p = -p * v + 2.08767569878681e-09  # 1/12!
-    p = -p * v + 2.505210838544172e-08  # 1/11!
-    p = -p * v + 2.755731922398589e-07  # 1/10!
-    p = -p * v + 2.7557319223985893e-06  # 1/9!
-    p = -p * v + 2.48015873015873e-05  # 1/8!
-    p = -p * v + 0.0001984126984126984  # 1/7!
-    p = -p * v + 0.001388888888888889  # 1/6!
-    p = -p * v + 0.008333333333333333  # 1/5!
-    p = -p * v + 0.041666666666666664  # 1/4!
-    p = -p * v + 0.16666666666666666  # 1/3!
-    p = -p * v + 0.5  # 1/2!
-    p = -p * v + 1.0
-    e = -p * v + 1.0
-    e = e * e
-    e = e * e
-    e = e * e
-    e = e * e
-    e = e * e
-    e = e * e
-    return e
+    nf = np.floor(u * _LOG2E + 0.5)
+    nb = _bits_from_f64(nf + _MAGIC) - _MAGIC_BITS  # n as an integer (nf + 1.5 2^52 is exact)
+    r = (u - nf * _LN2_HI) - nf * _LN2_LO
+    w = r * r
+    w2 = w * w
+    w4 = w2 * w2
+    ev = ((1.0 + 0.5000000000000019 * w) + w2 * (0.0416666666664881 + 0.0013888888952314775 * w)
+          + w4 * (2.4801485482328494e-05 + 2.763263963904103e-07 * w))
+    od = ((1.0 + 0.1666666666666668 * w) + w2 * (0.008333333333319601
+                                                 + 0.00019841269890047113 * w)
+          + w4 * (2.755724091857897e-06 + 2.5110037605963777e-08 * w))
+    ro = r * od
+    return (_f64_from_bits((1023 - nb) << 52) * (ev - ro),
+            _f64_from_bits((nb + 1023) << 52) * (ev + ro))

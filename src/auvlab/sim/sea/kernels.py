@@ -31,10 +31,10 @@ Packed layout (``sea``, 1-D float64, built by :func:`pack_sea`; ``n`` wave compo
 
 The depth factor of paper Eq. (5) is rewritten without overflow as
 ``cosh(k(h-z))/sinh(kh) = (e^{-kz} + e^{-2kh} e^{kz}) / (1 - e^{-2kh})`` (z positive down,
-clamped to [0, h]), so one exponential per component suffices. The component loop is written so
-that LLVM vectorises it (AVX2/AVX-512): cos and exp are branch-free polynomials (``cos_poly``,
-``exp_neg_poly``) accurate to a few ulp after range reduction, because libm calls block
-vectorisation (:mod:`auvlab.sim.polytrig`).
+clamped to [0, h]); ``exp_pm_poly`` gives e^{-kz} and e^{kz} from one polynomial, with no
+division. The component loop is written so that LLVM vectorises it (AVX2/AVX-512): cos and exp
+are branch-free polynomials (``cos_poly``, ``exp_pm_poly``) accurate to a few ulp after range
+reduction, because libm calls block vectorisation (:mod:`auvlab.sim.polytrig`).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from auvlab.sim.polytrig import cos_poly, exp_neg_poly
+from auvlab.sim.polytrig import cos_poly, exp_pm_poly
 
 __all__ = [
     "HEADER",
@@ -156,8 +156,8 @@ def water_velocity_point(
     vn = 0.0
     ve = 0.0
     for j in range(n):
-        e = exp_neg_poly(min(k[j] * zc, _U_MAX))
-        fc = (e + q[j] / e) * cos_poly(kx[j] * x + ky[j] * y - w[j] * t + phi[j])
+        e_dn, e_up = exp_pm_poly(min(k[j] * zc, _U_MAX))
+        fc = (e_dn + q[j] * e_up) * cos_poly(kx[j] * x + ky[j] * y - w[j] * t + phi[j])
         vn += an[j] * fc
         ve += ae[j] * fc
     frac = zc * sea[6]

@@ -1,0 +1,44 @@
+"""poisson_rows draws exactly what each environment's own Generator.poisson would."""
+
+import numpy as np
+import pytest
+
+from auvlab.envs.draws import poisson_rows
+
+
+def _pair(n: int) -> tuple[list[np.random.Generator], list[np.random.Generator]]:
+    return ([np.random.default_rng(100 + i) for i in range(n)],
+            [np.random.default_rng(100 + i) for i in range(n)])
+
+
+def test_bit_identical_to_numpy_counts_and_states() -> None:
+    ours, ref = _pair(7)
+    lam = np.random.default_rng(0).uniform(0.0, 9.99, (7, 5, 3))
+    lam[0, 0, 0] = 0.0  # NumPy returns 0 without drawing
+    lam[1, :, :] = 9.99  # near the multiplication method's limit: long products
+    active = np.array([True, True, False, True, True, False, True])
+    for _ in range(300):
+        got = poisson_rows(ours, lam, active)
+        want = np.zeros_like(got)
+        for e in np.flatnonzero(active):
+            want[e] = ref[e].poisson(lam[e])
+        np.testing.assert_array_equal(got, want)
+        assert got.dtype == np.int64 and not got[~active].any()
+    # the generators are left exactly where NumPy leaves them
+    assert all(a.random() == b.random() for a, b in zip(ours, ref, strict=True))
+
+
+def test_large_lam_falls_back_to_numpy() -> None:
+    ours, ref = _pair(3)
+    lam = np.array([[1.0, 12.0], [0.5, 2.0], [3.0, 40.0]])
+    active = np.ones(3, dtype=bool)
+    got = poisson_rows(ours, lam, active)
+    want = np.stack([g.poisson(row) for g, row in zip(ref, lam, strict=True)])
+    np.testing.assert_array_equal(got, want)
+    assert all(a.random() == b.random() for a, b in zip(ours, ref, strict=True))
+
+
+def test_invalid_lam_raises_numpys_error() -> None:
+    gens, _ = _pair(2)
+    with pytest.raises(ValueError, match="lam"):
+        poisson_rows(gens, np.array([[1.0], [-1.0]]), np.ones(2, dtype=bool))
