@@ -28,13 +28,16 @@ def test_bit_identical_to_numpy_counts_and_states() -> None:
     assert all(a.random() == b.random() for a, b in zip(ours, ref, strict=True))
 
 
-def test_large_lam_falls_back_to_numpy() -> None:
-    ours, ref = _pair(3)
-    lam = np.array([[1.0, 12.0], [0.5, 2.0], [3.0, 40.0]])
-    active = np.ones(3, dtype=bool)
-    got = poisson_rows(ours, lam, active)
-    want = np.stack([g.poisson(row) for g, row in zip(ref, lam, strict=True)])
-    np.testing.assert_array_equal(got, want)
+def test_ptrs_range_bit_identical() -> None:
+    """lam >= 10 (NumPy's PTRS, with its rejection and log-gamma branches) and the switch."""
+    ours, ref = _pair(4)
+    lam = np.array([[10.0, 12.0, 9.999999], [10.5, 40.0, 1e3], [1e6, 3.0, 11.0],
+                    [25.0, 0.0, 1e12]])
+    active = np.ones(4, dtype=bool)
+    for _ in range(3000):
+        got = poisson_rows(ours, lam, active)
+        want = np.stack([g.poisson(row) for g, row in zip(ref, lam, strict=True)])
+        np.testing.assert_array_equal(got, want)
     assert all(a.random() == b.random() for a, b in zip(ours, ref, strict=True))
 
 
