@@ -71,3 +71,13 @@ def test_policies_lists_every_shipped_policy_from_its_manifest() -> None:
     for r, e in zip(rows, entries, strict=True):
         if "ssn" in e.mean:
             assert r["ssn"].startswith(f"{e.mean['ssn']:.1f} ± ")
+
+
+def test_rescore_unknown_policy_exits_2_and_writes_nothing() -> None:
+    from auvlab.rl.zoo import default_manifest_path
+
+    before = default_manifest_path().read_bytes()
+    res = run("rescore-policies", "no-such-policy")
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines()[-1].startswith("auvlab: error: names:")
+    assert default_manifest_path().read_bytes() == before
