@@ -225,7 +225,7 @@ def rescore_policies_cmd(
     """Re-evaluate the shipped policies on this code; rewrite their scores, not their files."""
     from auvlab.rl.zoo import rescore_shipped
 
-    m = rescore_shipped(names, manifest)
+    m = rescore_shipped(names or None, manifest)
     typer.echo(json.dumps([{"name": e.name, **e.mean} for e in m.policies], indent=2))
 
 

@@ -45,3 +45,28 @@ def test_invalid_lam_raises_numpys_error() -> None:
     gens, _ = _pair(2)
     with pytest.raises(ValueError, match="lam"):
         poisson_rows(gens, np.array([[1.0], [-1.0]]), np.ones(2, dtype=bool))
+
+
+def test_other_bit_generators_and_shapes() -> None:
+    ours = [np.random.Generator(np.random.SFC64(3)), np.random.Generator(np.random.MT19937(4))]
+    ref = [np.random.Generator(np.random.SFC64(3)), np.random.Generator(np.random.MT19937(4))]
+    lam = np.array([[[0.5, 15.0]], [[3.0, 120.0]]])  # 3-D: rows, then any shape
+    for _ in range(200):
+        got = poisson_rows(ours, lam, np.ones(2, dtype=bool))
+        np.testing.assert_array_equal(got, np.stack([g.poisson(row) for g, row in zip(
+            ref, lam, strict=True)]))
+    with pytest.raises(ValueError, match="row axis"):
+        poisson_rows(ours, lam, np.ones(3, dtype=bool))
+
+
+def test_a_zero_uniform_is_rejected_as_numpy_does() -> None:
+    """PTRS divides by 0.5 - |U - 0.5| = 0 when a uniform is exactly 0.0: NumPy gets -inf and a
+    negative k and draws again; the compiled draw must do the same, not raise."""
+    import ctypes
+
+    from auvlab.envs.draws import _poisson
+
+    seq = iter([0.0, 0.5] + [0.25, 0.5] * 1000)
+    cb = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_void_p)(lambda _state: next(seq))
+    k = _poisson(ctypes.cast(cb, ctypes.c_void_p).value, 0, 20.0)
+    assert k >= 0

@@ -15,6 +15,9 @@ with NumPy's constants and its Stirling-series ``random_loggam``. Same uniforms,
 ``exp``/``log``, the same operation order and no fast-math, so the counts and the generators'
 states afterwards are bit-identical to NumPy's (tests/envs/test_draws.py). Invalid ``lam``
 (negative, NaN, beyond NumPy's limit) goes to NumPy itself, for its error message.
+
+Unlike ``Generator.poisson`` this does not take the bit generators' locks: it must not run
+while another thread draws from the same generators (each environment is single-threaded).
 """
 
 from __future__ import annotations
@@ -56,7 +59,9 @@ def _next_double(typingctx, fn, state):  # type: ignore[no-untyped-def]
     return sig, codegen
 
 
-@njit(cache=True)
+# error_model="numpy": a uniform of exactly 0.0 makes PTRS divide by zero, which NumPy's C
+# code turns into -inf and a rejected k; numba's default model would raise instead.
+@njit(cache=True, error_model="numpy")
 def _loggam(x: float) -> float:
     """log Gamma(x) as NumPy's ``random_loggam`` computes it (Zhang & Jin's series)."""
     if x == 1.0 or x == 2.0:
@@ -75,7 +80,7 @@ def _loggam(x: float) -> float:
     return gl
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _poisson(fn: int, st: int, lam: float) -> int:
     """One draw, NumPy's ``random_poisson`` step for step."""
     if lam == 0.0:  # no draw
@@ -111,7 +116,7 @@ def _poisson(fn: int, st: int, lam: float) -> int:
             return k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _poisson_rows(fns, states, lam, active, out):  # type: ignore[no-untyped-def]
     for e in range(lam.shape[0]):
         if active[e]:
@@ -119,15 +124,24 @@ def _poisson_rows(fns, states, lam, active, out):  # type: ignore[no-untyped-def
                 out[e, i] = _poisson(fns[e], states[e], lam[e, i])
 
 
+#: NumPy's own bit generators have one static ``next_double`` per kind, so its address is cached
+#: per kind; any other bit generator is asked every time.
+_BUILTIN = (np.random.PCG64, np.random.PCG64DXSM, np.random.MT19937, np.random.Philox,
+            np.random.SFC64)
 _FN_BY_TYPE: dict[type, int] = {}
 
 
 def _next_double_address(bg: np.random.BitGenerator) -> int:
-    """Address of ``next_double`` for this kind of bit generator (one function per kind)."""
+    """Address of the bit generator's ``double next_double(void *state)``."""
     kind = type(bg)
-    if kind not in _FN_BY_TYPE:
-        _FN_BY_TYPE[kind] = int(ctypes.cast(bg.ctypes.next_double, ctypes.c_void_p).value or 0)
-    return _FN_BY_TYPE[kind]
+    if kind in _FN_BY_TYPE:
+        return _FN_BY_TYPE[kind]
+    addr = ctypes.cast(bg.ctypes.next_double, ctypes.c_void_p).value
+    if not addr:
+        raise ValueError(f"{kind.__name__} has no next_double function pointer")
+    if kind in _BUILTIN:
+        _FN_BY_TYPE[kind] = addr
+    return addr
 
 
 def poisson_rows(gens: list[np.random.Generator], lam: NDArray[np.float64],
@@ -143,6 +157,10 @@ def poisson_rows(gens: list[np.random.Generator], lam: NDArray[np.float64],
         (n_rows, ...) int64 counts, equal to NumPy's draws bit for bit.
     """
     lam = np.asarray(lam, dtype=np.float64)
+    active = np.asarray(active, dtype=np.bool_)
+    if lam.ndim < 1 or active.shape != (lam.shape[0],) or len(gens) != lam.shape[0]:
+        raise ValueError(f"poisson_rows: {len(gens)} generators, active {active.shape} and lam "
+                         f"{lam.shape} must agree on the row axis")
     out = np.zeros(lam.shape, dtype=np.int64)
     rows = np.flatnonzero(active)
     if not rows.size:
@@ -159,5 +177,5 @@ def poisson_rows(gens: list[np.random.Generator], lam: NDArray[np.float64],
         states[e] = bg.ctypes.state_address  # NumPy caches the ctypes view per bit generator
     flat = np.ascontiguousarray(lam.reshape(lam.shape[0], -1))
     res = out.reshape(flat.shape)
-    _poisson_rows(fns, states, flat, np.asarray(active, dtype=np.bool_), res)
+    _poisson_rows(fns, states, flat, active, res)
     return out

@@ -36,6 +36,7 @@ import shutil
 import tempfile
 import time
 from collections.abc import Sequence
+from datetime import UTC, datetime
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -59,6 +60,7 @@ __all__ = [
     "load_policy",
     "shipped_config",
     "train_shipped",
+    "rescore_shipped",
     "QUICK_EVAL",
 ]
 
@@ -222,8 +224,10 @@ def _range(rows: list[dict[str, float]]) -> dict[str, tuple[float, float]]:
     return {k: (min(r[k] for r in rows), max(r[k] for r in rows)) for k in rows[0]}
 
 
-def _update_manifest(mpath: Path, entry: PolicyEntry) -> Manifest:
-    """Replace ``entry.name``'s entry: read-modify-write under an exclusive file lock."""
+def _update_manifest(mpath: Path, entry: PolicyEntry,
+                     only: Sequence[str] | None = None) -> Manifest:
+    """Replace ``entry.name``'s entry, or only its fields ``only`` in the entry on disk:
+    read-modify-write under an exclusive file lock."""
     from auvlab.rl.evaluate import atomic_write_text
 
     fd = os.open(mpath.parent, os.O_RDONLY)  # lock the folder: no lock file to ship
@@ -231,6 +235,8 @@ def _update_manifest(mpath: Path, entry: PolicyEntry) -> Manifest:
         fcntl.flock(fd, fcntl.LOCK_EX)
         manifest = read_manifest(mpath) if mpath.is_file() else Manifest()
         entries = {e.name: e for e in manifest.policies}
+        if only is not None and entry.name in entries:
+            entry = entries[entry.name].model_copy(update={k: getattr(entry, k) for k in only})
         entries[entry.name] = entry
         manifest = Manifest(policies=sorted(entries.values(), key=lambda e: e.name))
         atomic_write_text(mpath, json.dumps(manifest.model_dump(mode="json"), indent=2) + "\n")
@@ -329,15 +335,21 @@ def rescore_shipped(names: Sequence[str] | None = None,
     from auvlab.rl.train import versions
 
     mpath = Path(manifest) if manifest is not None else default_manifest_path()
-    current = read_manifest(mpath)
-    entries = {e.name: e for e in current.policies}
-    unknown = sorted(set(names or ()) - set(entries))
+    entries = {e.name: e for e in read_manifest(mpath).policies}
+    todo = list(entries) if names is None else list(names)
+    unknown = sorted(set(todo) - set(entries))
     if unknown:
         raise ConfigError("names", f"not in {mpath}: {', '.join(unknown)}")
-    for name in names or list(entries):
-        e = entries[name]
-        cfg = validate(TrainConfig, e.config, prefix=f"{name}.config")
-        scores = _scores(cfg, mpath.parent / e.file, e.eval_episodes, e.eval_seed)
-        current = _update_manifest(mpath, e.model_copy(update={
-            **scores, "scored_with": versions()}))
+    # every config and file is checked before the first write
+    cfgs = {n: validate(TrainConfig, entries[n].config, prefix=f"{n}.config") for n in todo}
+    for n in todo:
+        if not (mpath.parent / entries[n].file).is_file():
+            raise DataFileError(str(mpath.parent / entries[n].file), "policy file missing")
+    current = read_manifest(mpath)
+    for n in todo:
+        e = entries[n]
+        scores = _scores(cfgs[n], mpath.parent / e.file, e.eval_episodes, e.eval_seed)
+        stamp = {**versions(), "date": datetime.now(UTC).strftime("%Y-%m-%d")}
+        current = _update_manifest(mpath, e.model_copy(update={**scores, "scored_with": stamp}),
+                                   only=(*scores, "scored_with"))
     return current

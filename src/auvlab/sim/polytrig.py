@@ -12,9 +12,10 @@ near-minimax polynomials (Chebyshev fits in s^2, ``mpmath.chebyfit``, of degree 
 ``sin r = 2 sin s cos s``. Absolute error ~2e-15 for |x| < 10 rad, growing like ulp(x) beyond
 (9e-13 at |x| = 1e4 rad), which is the rounding a float64 angle of that size carries anyway.
 Every polynomial is evaluated in Estrin's form (powers w, w^2, w^4 of w = s^2 and independent
-pairs), so its dependency chain is ~5 multiply-adds deep instead of 9-12: in the wave sum,
+pairs), so its dependency chain is ~5 multiply-adds deep instead of 12-23: in the wave sum,
 where the loop is vectorised and latency-bound, this and :func:`exp_pm_poly` (no division)
-made the water-velocity query ~1.4x faster than Horner's form with Taylor coefficients.
+made the water-velocity query ~1.5x faster than Horner's form with Taylor coefficients
+(``auvlab bench sim``, same-run A/B, 2026-12-17).
 """
 
 from __future__ import annotations
@@ -114,12 +115,14 @@ def _bits_from_f64(typingctx, x):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, inline="always")
 def exp_pm_poly(u: float) -> tuple[float, float]:
-    """(exp(-u), exp(u)) for u in [0, 700] without libm or a division.
+    """(exp(-u), exp(u)) for u in [0, 700] without libm or a division (outside it: garbage).
 
     ``u = n ln 2 + r``, |r| <= ln 2 / 2 (Cody-Waite, n found with ``floor``, which survives
     fast-math reassociation where the add-a-magic-number rounding would not); e^r = E(r^2) + r
     O(r^2) from a near-minimax polynomial of degree 11 (< 2e-17 relative), so e^-r = E - r O
-    comes free; 2^n and 2^-n are built in the exponent bits. Relative error < ~1e-15.
+    comes free; 2^n and 2^-n are built in the exponent bits. Relative error < ~1e-15; under
+    fast-math 'reassoc' (the wave kernel's flags) LLVM merges the two-part ln 2 into one
+    constant, which leaves ~2e-15 on [0, 40] and ~2.5e-14 at u = 700.
     """
     nf = np.floor(u * _LOG2E + 0.5)
     nb = _bits_from_f64(nf + _MAGIC) - _MAGIC_BITS  # n as an integer (nf + 1.5 2^52 is exact)

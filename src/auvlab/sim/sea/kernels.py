@@ -70,7 +70,8 @@ LAYOUT_VERSION = 1.0
 # Fast-math flags that allow the component sum to be reordered (vectorised) and FMAs formed;
 # no 'nnan'/'ninf', so NaN and inf still propagate honestly. The polynomials of
 # :mod:`auvlab.sim.polytrig` are inlined at numba-IR level, so these flags apply to them here
-# (under 'reassoc' LLVM may fold cos_poly's low-order 2 pi correction: ~ulp(phase) either way).
+# (under 'reassoc' LLVM may fold cos_poly's low-order 2 pi correction, ~ulp(phase) either way,
+# and exp_pm_poly's two-part ln 2, ~2e-15 relative on the clamped [0, _U_MAX]).
 _FM = {"reassoc", "contract", "nsz", "arcp"}
 
 # exp(-u) is evaluated on u clamped to [0, _U_MAX]. Beyond _U_MAX the depth factor is below
