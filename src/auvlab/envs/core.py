@@ -141,7 +141,7 @@ class _RowGenerators:
         self.active = active
 
     def poisson(self, lam: Any) -> NDArray[np.int64]:
-        lam = np.asarray(lam, dtype=np.float64)
+        lam = np.asarray(lam)
         if lam.shape[0] != len(self.gens):
             raise ConfigError("rng", f"poisson: env axis 0 expected, got shape {lam.shape}")
         return poisson_rows(self.gens, lam, self.active)

@@ -165,7 +165,8 @@ def poisson_rows(gens: list[np.random.Generator], lam: NDArray[np.float64],
     rows = np.flatnonzero(active)
     if not rows.size:
         return out
-    if not ((lam[rows] >= 0.0) & (lam[rows] <= _LAM_MAX)).all():
+    drawn = lam[rows]
+    if not ((drawn >= 0.0) & (drawn <= _LAM_MAX)).all():
         for e in rows:  # invalid: NumPy's own draw raises its error message
             out[e] = gens[e].poisson(lam[e])
         return out

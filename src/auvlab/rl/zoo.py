@@ -225,9 +225,9 @@ def _range(rows: list[dict[str, float]]) -> dict[str, tuple[float, float]]:
 
 
 def _update_manifest(mpath: Path, entry: PolicyEntry,
-                     only: Sequence[str] | None = None) -> Manifest:
-    """Replace ``entry.name``'s entry, or only its fields ``only`` in the entry on disk:
-    read-modify-write under an exclusive file lock."""
+                     fields: dict[str, Any] | None = None) -> Manifest:
+    """Replace ``entry.name``'s entry, or with ``fields`` set only those fields of the entry on
+    disk (``entry`` itself where there is none): read-modify-write under an exclusive lock."""
     from auvlab.rl.evaluate import atomic_write_text
 
     fd = os.open(mpath.parent, os.O_RDONLY)  # lock the folder: no lock file to ship
@@ -235,8 +235,8 @@ def _update_manifest(mpath: Path, entry: PolicyEntry,
         fcntl.flock(fd, fcntl.LOCK_EX)
         manifest = read_manifest(mpath) if mpath.is_file() else Manifest()
         entries = {e.name: e for e in manifest.policies}
-        if only is not None and entry.name in entries:
-            entry = entries[entry.name].model_copy(update={k: getattr(entry, k) for k in only})
+        if fields is not None:
+            entry = entries.get(entry.name, entry).model_copy(update=fields)
         entries[entry.name] = entry
         manifest = Manifest(policies=sorted(entries.values(), key=lambda e: e.name))
         atomic_write_text(mpath, json.dumps(manifest.model_dump(mode="json"), indent=2) + "\n")
@@ -345,11 +345,10 @@ def rescore_shipped(names: Sequence[str] | None = None,
     for n in todo:
         if not (mpath.parent / entries[n].file).is_file():
             raise DataFileError(str(mpath.parent / entries[n].file), "policy file missing")
+    stamp = {**versions(), "date": datetime.now(UTC).strftime("%Y-%m-%d")}
     current = read_manifest(mpath)
     for n in todo:
         e = entries[n]
         scores = _scores(cfgs[n], mpath.parent / e.file, e.eval_episodes, e.eval_seed)
-        stamp = {**versions(), "date": datetime.now(UTC).strftime("%Y-%m-%d")}
-        current = _update_manifest(mpath, e.model_copy(update={**scores, "scored_with": stamp}),
-                                   only=(*scores, "scored_with"))
+        current = _update_manifest(mpath, e, fields={**scores, "scored_with": stamp})
     return current

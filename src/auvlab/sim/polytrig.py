@@ -47,31 +47,32 @@ def _half_angle(x: float) -> float:
 
 
 @njit(cache=True, inline="always")
-def _sin_small(s: float) -> float:
-    """sin s for |s| <= pi/2: s P(s^2), P near-minimax of degree 8 (sin degree 17; < 3e-17)."""
-    w = s * s
+def _estrin8(w: float, c0: float, c1: float, c2: float, c3: float, c4: float, c5: float,
+             c6: float, c7: float, c8: float) -> float:
+    """c0 + c1 w + ... + c8 w^8 in Estrin's form (dependency chain ~5 multiply-adds deep)."""
     w2 = w * w
     w4 = w2 * w2
-    p = ((1.0 - 0.16666666666666666 * w) + w2 * (0.008333333333333186
-                                                - 0.00019841269841208676 * w))
-    p += w4 * ((2.7557319211229606e-06 - 2.505210689056952e-08 * w)
-               + w2 * (1.605894087848656e-10 - 7.643026557971632e-13 * w))
-    p += (w4 * w4) * 2.7215749422983443e-15
-    return s * p
+    p = (c0 + c1 * w) + w2 * (c2 + c3 * w)
+    p += w4 * ((c4 + c5 * w) + w2 * (c6 + c7 * w))
+    p += (w4 * w4) * c8
+    return p
+
+
+@njit(cache=True, inline="always")
+def _sin_small(s: float) -> float:
+    """sin s for |s| <= pi/2: s P(s^2), P near-minimax of degree 8 (sin degree 17; < 3e-17)."""
+    return s * _estrin8(s * s, 1.0, -0.16666666666666666, 0.008333333333333186,
+                        -0.00019841269841208676, 2.7557319211229606e-06,
+                        -2.505210689056952e-08, 1.605894087848656e-10, -7.643026557971632e-13,
+                        2.7215749422983443e-15)
 
 
 @njit(cache=True, inline="always")
 def _cos_small(s: float) -> float:
     """cos s for |s| <= pi/2: near-minimax polynomial of degree 8 in s^2 (< 6e-17)."""
-    w = s * s
-    w2 = w * w
-    w4 = w2 * w2
-    p = ((1.0 - 0.4999999999999997 * w) + w2 * (0.04166666666666388
-                                               - 0.001388888888877299 * w))
-    p += w4 * ((2.4801587277414926e-05 - 2.755731639102575e-07 * w)
-               + w2 * (2.0876561839933163e-09 - 1.1462901901757276e-11 * w))
-    p += (w4 * w4) * 4.608977003001797e-14
-    return p
+    return _estrin8(s * s, 1.0, -0.4999999999999997, 0.04166666666666388, -0.001388888888877299,
+                    2.4801587277414926e-05, -2.755731639102575e-07, 2.0876561839933163e-09,
+                    -1.1462901901757276e-11, 4.608977003001797e-14)
 
 
 @njit(cache=True, inline="always")
