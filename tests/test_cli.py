@@ -81,3 +81,9 @@ def test_rescore_unknown_policy_exits_2_and_writes_nothing() -> None:
     assert res.returncode == 2
     assert res.stderr.strip().splitlines()[-1].startswith("auvlab: error: names:")
     assert default_manifest_path().read_bytes() == before
+
+
+def test_bench_ab_without_baseline_package_exits_2(tmp_path) -> None:
+    res = run("bench", "ab", "--baseline", str(tmp_path), "--rounds", "2")
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines()[-1].startswith("auvlab: error: baseline:")

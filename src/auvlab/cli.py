@@ -98,6 +98,30 @@ def bench_env(
     _emit(run(quick=quick), as_json, "auvlab bench env")
 
 
+@bench_app.command("ab")
+@cli_errors
+def bench_ab(
+    baseline: Annotated[Path, typer.Option(help="The baseline checkout's src folder")],
+    workload: Annotated[
+        str, typer.Option(help="single-env, vector-env or closed-loop")] = "single-env",
+    rounds: Annotated[int, typer.Option(help="Alternations (each times both sides)")] = 20,
+    seconds: Annotated[float, typer.Option(help="Length of one side's turn [s]")] = 0.5,
+    n_envs: Annotated[int, typer.Option(help="Environments of vector-env")] = 256,
+    threads: Annotated[int, typer.Option(help="NUMBA_NUM_THREADS of both sides")] = 1,
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list of records.")] = False,
+) -> None:
+    """This checkout against a baseline checkout, timed in strict alternation (median ratio)."""
+    from tqdm import tqdm
+
+    from auvlab.bench_ab import compare
+
+    with tqdm(total=rounds, desc=f"bench ab {workload}", unit="round", file=sys.stderr,
+              disable=None) as bar:
+        rec = compare(baseline, workload, rounds=rounds, seconds=seconds, n_envs=n_envs,
+                      threads=threads, on_round=lambda i, n: bar.update(1))
+    _emit([rec], as_json, "auvlab bench ab")
+
+
 # --------------------------------------------------------------------------------------------
 # auvlab track
 # --------------------------------------------------------------------------------------------

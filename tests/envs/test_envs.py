@@ -194,6 +194,29 @@ def test_render_and_record() -> None:
     assert tt.unwrapped.record().target is not None
 
 
+def test_recorded_wave_surface_is_the_episode_sea() -> None:
+    """The record samples the surface every 10 s of the episode (evaluated when a record is
+    made, each sample once), from that episode's own sea: a new episode records its new sea."""
+    env = DataCollectionEnv(sea="es", episode_s=60.0)
+    surfaces = []
+    for seed in (0, 1):
+        env.reset(seed=seed)
+        for k in range(21):
+            env.step(env.action_space.sample())
+            if k == 11:
+                assert env.record().wave_eta.shape == (2, 12, 12)  # t = 0 and 10 s so far
+        rec = env.record()
+        np.testing.assert_array_equal(rec.wave_t, [0.0, 10.0, 20.0])
+        sea = env.core.seas_obj[0]
+        X, Y = np.meshgrid(rec.wave_x, rec.wave_y)
+        xy = np.stack([X.ravel(), Y.ravel()], axis=-1)
+        for t, eta in zip(rec.wave_t, rec.wave_eta, strict=True):
+            np.testing.assert_array_equal(eta, sea.elevation(xy, t).reshape(eta.shape))
+        assert np.ptp(rec.wave_eta[2]) > 0.5  # an ES sea: metres of relief, not a flat surface
+        surfaces.append(rec.wave_eta)
+    assert not np.allclose(surfaces[0], surfaces[1])
+
+
 def test_terminal_step_carries_the_crash_term() -> None:
     """AUV 0 dives into the seabed, AUV 1 idles: only the terminal step has crash = −1, and only
     for AUV 0; the weighted term is −100 (λ_crash 10000 × scale 0.01)."""

@@ -7,7 +7,7 @@ import pytest
 
 from auvlab.control.closed_loop import run_closed_loop
 from auvlab.control.registry import make_controller
-from auvlab.envs.kernels import env_substeps, env_substeps_serial, sonar_ranges
+from auvlab.envs.kernels import env_kernels, sonar_ranges
 from auvlab.sim.sea.states import build_sea, sea_preset
 from auvlab.sim.sensors.sonar import Sonar, SonarConfig
 from auvlab.sim.terrain import (
@@ -80,10 +80,10 @@ def test_env_kernel_equals_closed_loop_per_environment() -> None:
     bathy = make_bathymetry(TerrainConfig())
     geo = (bathy.depth, np.array([bathy.x0, bathy.y0, bathy.dx, bathy.dy]))
     speed, alt = np.zeros((4, K)), np.zeros((4, K))
-    for kern in (env_substeps, env_substeps_serial):
+    for kern in env_kernels(make_controller("s-surface").law):
         ctrl = make_controller("s-surface", batch=4)
         e, n, a = eta.copy(), nu.copy(), ua.copy()
-        kern(ctrl.law, ctrl.packed(), ctrl.state.data, params.pack(),
+        kern(ctrl.packed(), ctrl.state.data, params.pack(),
              np.stack([s.packed for s in seas]), n_auvs, e, n, a, ref, noise, t0, 0.05, K, 0,
              *logs, *geo, speed, alt)
         np.testing.assert_allclose(alt, bathy.depth_at(logs[0][..., :2]) - logs[0][..., 2],

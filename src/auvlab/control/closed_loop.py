@@ -1,16 +1,15 @@
 """Closed loop in one compiled call: water velocity -> ADCP -> control law -> vehicle sub-step.
 
-:func:`closed_loop_kernel` runs ``n_sub`` sub-steps for a batch (``prange`` over vehicles). Per
-sub-step and vehicle it evaluates the sea at the vehicle (:func:`auvlab.sim.sea.kernels.
-water_velocity_point`), adds the pre-drawn ADCP noise, calls the controller's law and advances the
-vehicle (:func:`auvlab.sim.vehicle.kernels.substep`).
+:func:`closed_loop_kernels` gives the kernels that run ``n_sub`` sub-steps for a batch
+(``prange`` over vehicles). Per sub-step and vehicle they evaluate the sea at the vehicle
+(:func:`auvlab.sim.sea.kernels.water_velocity_point`), add the pre-drawn ADCP noise, call the
+controller's law and advance the vehicle (:func:`auvlab.sim.vehicle.kernels.substep`).
 
-**How the controller is chosen.** The law is passed as a first-class function argument (a numba
-dispatcher). Numba specialises the kernel per law, so the call inside the loop is a direct
-(inlinable) call with no run-time dispatch, the compiled specialisations are cached on disk like any
-other signature, and adding a controller means registering it - this module never changes. (An
-int-coded ``if kind == 0 ... elif`` table would be a second registry to keep in sync and would
-compile every law into every call.)
+**How the controller is chosen.** The law (a numba dispatcher) is bound into the kernels as a
+compile-time constant: numba compiles them once per law, so the call inside the loop is a direct
+(inlinable) call with no run-time dispatch, and adding a controller means registering it - this
+module never changes. (An int-coded ``if kind == 0 ... elif`` table would be a second registry to
+keep in sync and would compile every law into every call.)
 
 :func:`run_closed_loop_reference` is the same loop in plain Python over the numpy vehicle
 (:func:`auvlab.sim.vehicle.remus100.step_numpy`) and numpy sea (:meth:`Sea.water_velocity`); the
@@ -20,12 +19,13 @@ them equal.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
 
-from auvlab.control.base import N_REF, validate_inputs
+from auvlab.control.base import N_REF
 from auvlab.errors import ConfigError
 from auvlab.sim.sea.kernels import water_velocity_point
 from auvlab.sim.sea.states import Sea
@@ -33,7 +33,7 @@ from auvlab.sim.vehicle.kernels import substep
 from auvlab.sim.vehicle.params import Remus100Params
 from auvlab.sim.vehicle.remus100 import SERIAL_BELOW, VehicleState, step_numpy
 
-__all__ = ["ClosedLoopLog", "closed_loop_kernel", "closed_loop_kernel_serial", "run_closed_loop",
+__all__ = ["ClosedLoopLog", "closed_loop_kernels", "run_closed_loop",
            "run_closed_loop_reference", "draw_adcp_noise"]
 
 _METHODS = {"euler": 0, "rk4": 1}
@@ -72,40 +72,45 @@ def _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, m
                 log_vw[b, k, i] = vw[i]
 
 
-# Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
-# raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
-# (seen twice while developing). Compiling per process costs seconds and is always correct.
-@njit(parallel=True)
-def closed_loop_kernel(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
-                       log_eta, log_nu, log_ua, log_uc, log_vw):
-    """``n_sub`` closed-loop sub-steps for a batch, in place.
+@functools.cache
+def closed_loop_kernels(law):  # type: ignore[no-untyped-def]
+    """The batch kernels with ``law`` bound in: ``(parallel, serial)``, compiled once per law.
 
-    Args:
-        law: a controller law (numba dispatcher) ``law(cp, cs, eta, nu, ua, ref, vw, dt, uc)``.
-        cp: packed gains. cs: (B, n_state) controller state, mutated.
-        p: packed vehicle constants. sea: packed sea.
-        eta, nu: (B, 6); ua: (B, 3); mutated.
-        ref: (B, R, N_REF) references, R = 1 (held) or R = n_sub (one per sub-step).
-        noise: (B, n_sub, 3) ADCP noise [m/s] added to the true water velocity.
-        t0: time of the first sub-step [s]; dt: sub-step [s]; method: 0 Euler, 1 RK4.
-        log_eta, log_nu: (B, L, 6); log_ua, log_uc, log_vw: (B, L, 3); L = n_sub logs the state
-            after each sub-step, the command and the true water velocity; L = 0 logs nothing.
+    Each kernel is ``kernel(cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,
+    log_eta, log_nu, log_ua, log_uc, log_vw)`` and runs ``n_sub`` closed-loop sub-steps for a
+    batch, in place (``prange`` over vehicles in ``parallel``; ``serial`` is one thread, for
+    small batches, where threads only cost):
+
+    * cp: packed gains. cs: (B, n_state) controller state, mutated.
+    * p: packed vehicle constants. sea: packed sea.
+    * eta, nu: (B, 6); ua: (B, 3); mutated.
+    * ref: (B, R, N_REF) references, R = 1 (held) or R = n_sub (one per sub-step).
+    * noise: (B, n_sub, 3) ADCP noise [m/s] added to the true water velocity.
+    * t0: time of the first sub-step [s]; dt: sub-step [s]; method: 0 Euler, 1 RK4.
+    * log_eta, log_nu: (B, L, 6); log_ua, log_uc, log_vw: (B, L, 3); L = n_sub logs the state
+      after each sub-step, the command and the true water velocity; L = 0 logs nothing.
+
+    Why bound rather than passed: numba types a dispatcher argument on every call (~15 us, as
+    long as 20 sub-steps of one vehicle take), while a dispatcher the kernel closes over is a
+    compile-time constant; the call to the law stays direct (inlinable) either way. Not cached
+    on disk (numba cannot cache closures); compiling costs seconds once per law and process.
     """
-    for b in prange(eta.shape[0]):
-        _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,
-                      log_eta, log_nu, log_ua, log_uc, log_vw, b)
 
+    @njit(parallel=True)
+    def parallel(cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
+                 log_eta, log_nu, log_ua, log_uc, log_vw):
+        for b in prange(eta.shape[0]):
+            _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,
+                          log_eta, log_nu, log_ua, log_uc, log_vw, b)
 
-# Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
-# raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
-# (seen twice while developing). Compiling per process costs seconds and is always correct.
-@njit
-def closed_loop_kernel_serial(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub,  # type: ignore[no-untyped-def]
-                              method, log_eta, log_nu, log_ua, log_uc, log_vw):
-    """:func:`closed_loop_kernel` on one thread: small batches, where threads only cost."""
-    for b in range(eta.shape[0]):
-        _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,
-                      log_eta, log_nu, log_ua, log_uc, log_vw, b)
+    @njit
+    def serial(cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
+               log_eta, log_nu, log_ua, log_uc, log_vw):
+        for b in range(eta.shape[0]):
+            _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,
+                          log_eta, log_nu, log_ua, log_uc, log_vw, b)
+
+    return parallel, serial
 
 
 @dataclass(frozen=True, slots=True)
@@ -144,8 +149,11 @@ def _prepare(controller, params, state, ref, n_sub, noise):  # type: ignore[no-u
             or ref.shape[2] != N_REF):
         raise ConfigError("reference", f"expected shape ({b}, N_REF) or ({b}, 1|{n_sub}, "
                           f"{N_REF}), got {ref.shape}")
-    validate_inputs(state.eta, state.nu, state.u_actual, ref[:, 0], None)
-    if not np.all(np.isfinite(ref)):
+    for name, arr, cols in (("eta", state.eta, 6), ("nu", state.nu, 6),
+                            ("u_actual", state.u_actual, 3)):
+        if np.shape(arr) != (b, cols):
+            raise ConfigError(name, f"expected shape ({b}, {cols}), got {np.shape(arr)}")
+    if not np.isfinite(ref).all():
         raise ConfigError("reference", "reference must be finite (got NaN or inf)")
     if noise is None:
         noise = np.zeros((b, n_sub, 3))
@@ -188,8 +196,8 @@ def run_closed_loop(controller, params: Remus100Params, sea: Sea, state: Vehicle
     logs = (np.zeros((b, L, 6)), np.zeros((b, L, 6)), np.zeros((b, L, 3)), np.zeros((b, L, 3)),
             np.zeros((b, L, 3)))
     dt = float(params.config.dt)
-    kernel = closed_loop_kernel if b >= SERIAL_BELOW else closed_loop_kernel_serial
-    kernel(controller.law, controller._cp, controller.state.data, params.pack(), sea.packed,
+    kernel = closed_loop_kernels(controller.law)[0 if b >= SERIAL_BELOW else 1]
+    kernel(controller._cp, controller.state.data, params.pack(), sea.packed,
            eta, nu, ua, ref, noise, float(t0), dt, int(n_sub), method, *logs)
     out = VehicleState(eta, nu, ua)
     if not log:

@@ -101,6 +101,8 @@ def _first(info: dict[str, Any]) -> dict[str, Any]:
     for k, v in info.items():
         if isinstance(v, dict):
             out[k] = _first(v)
+        elif isinstance(v, np.ndarray) and v.ndim:
+            out[k] = v[0].copy()
         else:
             a = np.asarray(v)
             out[k] = a[0].copy() if a.ndim else a.item()

@@ -8,7 +8,7 @@ Every adapter (Gymnasium env, PettingZoo ``ParallelEnv``, native ``VectorEnv``) 
    :class:`~auvlab.envs.config.ActionScales`. An AUV the task says hovers ignores its action;
    station-keeping references hold it over its hold point (:class:`StationKeeping`).
 2. **Sub-steps**: ``rl_step_s / control_step_s`` (20) closed-loop sub-steps of the configured
-   controller, sea and REMUS 100 in one compiled call (:func:`auvlab.envs.kernels.env_substeps`),
+   controller, sea and REMUS 100 in one compiled call (:func:`auvlab.envs.kernels.env_kernels`),
    every environment with its own sea realisation and clock; the controller sees the ADCP
    (true water velocity plus noise).
 3. **Task**: the task step (buffers, service, hovering / target motion), the reward terms R_i
@@ -47,8 +47,7 @@ from auvlab.envs.config import EnvOptions
 from auvlab.envs.draws import poisson_rows
 from auvlab.envs.kernels import (
     assemble_observation,
-    env_substeps,
-    env_substeps_serial,
+    env_kernels,
     ideal_env_substeps,
     seabed_bounds,
     sonar_ranges,
@@ -378,8 +377,8 @@ class BatchedCore:
     # ------------------------------------------------------------------ step
     def references(self, action: F64, hovering: NDArray[np.bool_]) -> F64:
         """(B, N_REF) references from (n_envs, n_auvs, 3) actions; station hold where hovering."""
-        a = np.clip(np.nan_to_num(np.asarray(action, dtype=np.float64)), -1.0, 1.0)
-        a = a.reshape(-1, 3)
+        a = np.clip(np.asarray(action, dtype=np.float64).reshape(-1, 3), -1.0, 1.0)
+        a[np.isnan(a)] = 0.0  # clip keeps NaN; +-inf are clipped to +-1 (as nan_to_num then clip)
         s = self.opts.action
         ref = np.zeros((a.shape[0], cb.N_REF))
         ref[:, cb.REF_THETA] = a[:, 0] * s.pitch_max_rad
@@ -407,8 +406,11 @@ class BatchedCore:
         noise = np.zeros((B, K, 3))
         adcp = self.sensors.adcp
         if not adcp.noiseless and not self.kinematic:
+            # drawn in place and scaled once: Generator.normal(0, s) is 0 + s * standard_normal
+            # element by element (NumPy's random_normal), so the numbers are the same
             for e in np.flatnonzero(active):
-                noise[e * N:(e + 1) * N] = self.rngs[e].normal(0.0, adcp.noise_std, (N, K, 3))
+                self.rngs[e].standard_normal(out=noise[e * N:(e + 1) * N])
+            noise *= adcp.noise_std
         t0 = self.time_s.copy()
         if self.kinematic:
             ideal_env_substeps(self._cp, self.seas, N, self.eta, self.nu, ref, t0, self.dt, K,
@@ -420,8 +422,8 @@ class BatchedCore:
                     noise[e * N:(e + 1) * N, -1] = self.rngs[e].normal(
                         0.0, adcp.noise_std, (N, 3))
         else:
-            kern = env_substeps_serial if B < SERIAL_BELOW else env_substeps
-            kern(self.controller.law, self._cp, self.controller.state.data, self._p, self.seas,
+            kern = env_kernels(self.controller.law)[1 if B < SERIAL_BELOW else 0]
+            kern(self._cp, self.controller.state.data, self._p, self.seas,
                  N, self.eta, self.nu, self.ua, ref, noise, t0, self.dt, K, self._method,
                  self.log_eta, self.log_nu, self.log_ua, self.log_vw, *self._geo, self.log_speed,
                  self.log_alt)
@@ -572,7 +574,7 @@ class BatchedCore:
         z = np.zeros((R, total))
         if total:
             for i, e in enumerate(rows):
-                z[i] = self.rngs[e].standard_normal(total)
+                self.rngs[e].standard_normal(out=z[i])
         cut, off = {}, 0
         for k, n in need.items():
             cut[k] = z[:, off:off + n]
@@ -681,6 +683,14 @@ class BatchedCore:
         obs = np.concatenate(parts, axis=-1)
         return np.clip(np.nan_to_num(obs), -1.0, 1.0).astype(np.float32)
 
+    def _take(self, batch: Any, rows: NDArray[np.int64]) -> Any:
+        """:func:`_take_rows`, or ``batch`` itself when ``rows`` is every environment in order
+        (a single environment, every step): read-only callers need no copies."""
+        n = self.n_envs
+        if rows.size == n and (n == 1 or np.array_equal(rows, np.arange(n))):
+            return batch
+        return _take_rows(batch, rows)
+
     _goal_is_target: ClassVar[bool] = False
 
     # ------------------------------------------------------------------ task hooks (abstract)
@@ -736,14 +746,11 @@ class BatchedCore:
             r["target"].append(tgt)
         sea = self.seas_obj[e]
         t = float(self.time_s[e])
+        # only the sample times: record() evaluates the surfaces not evaluated yet (this
+        # episode's sea is fixed), so a step costs no wave sum and rendering every step stays O(T)
         if sea is not None and sea.waves is not None and (
                 not r["wave_t"] or t - r["wave_t"][-1] >= _WAVE_EVERY_S - 1e-9):
-            ax, ay = self._area()
-            gx, gy = np.linspace(0.0, ax, _WAVE_GRID), np.linspace(0.0, ay, _WAVE_GRID)
-            X, Y = np.meshgrid(gx, gy)
-            xy = np.stack([X.ravel(), Y.ravel()], axis=-1)
             r["wave_t"].append(t)
-            r["wave_eta"].append(sea.elevation(xy, t).reshape(_WAVE_GRID, _WAVE_GRID))
 
     def _record_target(self, e: int) -> F64 | None:
         return None
@@ -797,9 +804,13 @@ class BatchedCore:
             kwargs["obstacles"] = np.column_stack([self.obstacles.center, self.obstacles.radius])
         if r["wave_t"]:
             ax, ay = self._area()
-            kwargs.update(wave_t=np.asarray(r["wave_t"]),
-                          wave_x=np.linspace(0.0, ax, _WAVE_GRID),
-                          wave_y=np.linspace(0.0, ay, _WAVE_GRID),
+            gx, gy = np.linspace(0.0, ax, _WAVE_GRID), np.linspace(0.0, ay, _WAVE_GRID)
+            X, Y = np.meshgrid(gx, gy)
+            xy = np.stack([X.ravel(), Y.ravel()], axis=-1)
+            sea = self.seas_obj[e]
+            for t in r["wave_t"][len(r["wave_eta"]):]:
+                r["wave_eta"].append(sea.elevation(xy, t).reshape(_WAVE_GRID, _WAVE_GRID))
+            kwargs.update(wave_t=np.asarray(r["wave_t"]), wave_x=gx, wave_y=gy,
                           wave_eta=np.stack(r["wave_eta"]))
         kwargs.update(self._record_extra(e))
         return EpisodeRecord(**kwargs)
@@ -885,8 +896,8 @@ class DataCollectionCore(BatchedCore):
         return terms, reward, info
 
     def _task_obs(self, rows: NDArray[np.int64], eta: F64, events: Any) -> F64:
-        ev = _take_rows(events if events is not None else self.last_events, rows)
-        return dc.task_features(self.cfg, _take_rows(self.state, rows), ev)
+        ev = self._take(events if events is not None else self.last_events, rows)
+        return dc.task_features(self.cfg, self._take(self.state, rows), ev)
 
     def summary(self) -> dict[str, F64]:
         """Per-environment episode metrics so far (SSN, EC, DT, ...), each (n_envs,)."""
@@ -958,7 +969,7 @@ class TargetTrackingCore(BatchedCore):
         return terms, reward, info
 
     def _task_obs(self, rows: NDArray[np.int64], eta: F64, events: Any) -> F64:
-        return tt.task_features(self.cfg, _take_rows(self.target, rows), eta)
+        return tt.task_features(self.cfg, self._take(self.target, rows), eta)
 
     def summary(self) -> dict[str, F64]:
         """Per-environment episode metrics so far (tracking distance, time in range, ...)."""

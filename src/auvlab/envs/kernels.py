@@ -1,13 +1,13 @@
 """Compiled kernels of the environments: one RL step's sub-steps for a whole batch, and the sonar.
 
-:func:`env_substeps` is :func:`auvlab.control.closed_loop.closed_loop_kernel` generalised to a
+:func:`env_kernels` are :func:`auvlab.control.closed_loop.closed_loop_kernels` generalised to a
 batch of *environments*: vehicle ``b`` belongs to environment ``b // n_auvs`` and sees that
 environment's own sea (row ``b // n_auvs`` of a stacked ``(n_envs, L)`` packed-sea array, every
 row from :func:`auvlab.sim.sea.kernels.pack_sea` with the same number of components) at that
 environment's own clock ``t0[env]``. Per sub-step and vehicle: water velocity at the vehicle
 (:func:`~auvlab.sim.sea.kernels.water_velocity_point`), plus the pre-drawn ADCP noise, into the
 controller's law, then one vehicle sub-step (:func:`~auvlab.sim.vehicle.kernels.substep`). The
-law is a first-class numba dispatcher argument, as in ``closed_loop``. :func:`ideal_env_substeps`
+law is bound in, as in ``closed_loop``. :func:`ideal_env_substeps`
 is the same loop for the kinematic Ideal mode (:func:`auvlab.control.ideal.ideal_substep`).
 Both log the state after every sub-step (what the metrics need: positions, altitude, power).
 
@@ -28,6 +28,7 @@ bench env``: the single environment 1.38x faster together with the sonar change)
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -38,8 +39,7 @@ from auvlab.sim.sea.kernels import water_velocity_point
 from auvlab.sim.vehicle.kernels import substep
 
 __all__ = [
-    "env_substeps",
-    "env_substeps_serial",
+    "env_kernels",
     "ideal_env_substeps",
     "sonar_ranges",
     "bilinear_depth",
@@ -88,55 +88,59 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
         lh[k] = bilinear_depth(depth, grid[0], grid[1], grid[2], grid[3], e[0], e[1]) - e[2]
 
 
-# Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
-# raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
-# (seen twice while developing). Compiling per process costs seconds and is always correct.
-@njit(parallel=True)
-def env_substeps(law, cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub,  # type: ignore[no-untyped-def]
-                 method, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt):
-    """``n_sub`` closed-loop sub-steps of every vehicle of every environment, in place.
+@functools.cache
+def env_kernels(law):  # type: ignore[no-untyped-def]
+    """The environment sub-step kernels with ``law`` bound in: ``(parallel, serial)``.
 
-    Args:
-        law: controller law ``law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out)``.
-        cp: packed gains. cs: (B, n_state) controller state, mutated.
-        p: packed vehicle constants (:meth:`Remus100Params.pack`).
-        seas: (n_envs, L) packed seas, one row per environment.
-        n_auvs: vehicles per environment; B = n_envs · n_auvs, vehicle b in env b // n_auvs.
-        eta, nu: (B, 6); ua: (B, 3); mutated (state after the last sub-step).
-        ref: (B, N_REF) references held over the sub-steps.
-        noise: (B, n_sub, 3) ADCP noise [m/s] added to the true water velocity.
-        t0: (n_envs,) time of the first sub-step [s]; dt: sub-step [s]; method: 0 Euler, 1 RK4.
-        log_eta, log_nu: (B, n_sub, 6); log_ua, log_vw: (B, n_sub, 3): the state after each
-            sub-step and the true NED water velocity the sub-step used.
-        depth: (nx, ny) seabed grid; grid: [x0, y0, dx, dy] of it
-            (:class:`~auvlab.sim.terrain.Bathymetry`).
-        log_speed: (B, n_sub) speed through the water after each sub-step [m/s].
-        log_alt: (B, n_sub) altitude above the seabed after each sub-step [m].
+    Each kernel is ``kernel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub,
+    method, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt)`` and runs
+    ``n_sub`` closed-loop sub-steps of every vehicle of every environment, in place
+    (``prange`` over vehicles in ``parallel``; ``serial`` is one thread, for small batches):
+
+    * cp: packed gains of the law ``law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out)``.
+      cs: (B, n_state) controller state, mutated.
+    * p: packed vehicle constants (:meth:`Remus100Params.pack`).
+    * seas: (n_envs, L) packed seas, one row per environment.
+    * n_auvs: vehicles per environment; B = n_envs · n_auvs, vehicle b in env b // n_auvs.
+    * eta, nu: (B, 6); ua: (B, 3); mutated (state after the last sub-step).
+    * ref: (B, N_REF) references held over the sub-steps.
+    * noise: (B, n_sub, 3) ADCP noise [m/s] added to the true water velocity.
+    * t0: (n_envs,) time of the first sub-step [s]; dt: sub-step [s]; method: 0 Euler, 1 RK4.
+    * log_eta, log_nu: (B, n_sub, 6); log_ua, log_vw: (B, n_sub, 3): the state after each
+      sub-step and the true NED water velocity the sub-step used.
+    * depth: (nx, ny) seabed grid; grid: [x0, y0, dx, dy] of it
+      (:class:`~auvlab.sim.terrain.Bathymetry`).
+    * log_speed: (B, n_sub) speed through the water after each sub-step [m/s].
+    * log_alt: (B, n_sub) altitude above the seabed after each sub-step [m].
+
+    The law is bound in, not passed, for the reason of
+    :func:`auvlab.control.closed_loop.closed_loop_kernels` (numba types a dispatcher argument
+    on every call); compiled once per law and process, not cached on disk (closures).
     """
-    for b in prange(eta.shape[0]):
-        env = b // n_auvs
-        _one_vehicle(law, cp, cs[b], p, seas[env], eta[b], nu[b], ua[b], ref[b], noise[b],
-                     t0[env], dt, n_sub, method, log_eta[b], log_nu[b], log_ua[b], log_vw[b],
-                     np.empty(3), np.empty(3), np.empty(3), depth, grid, log_speed[b],
-                     log_alt[b])
 
+    @njit(parallel=True)
+    def parallel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
+                 log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt):
+        for b in prange(eta.shape[0]):
+            env = b // n_auvs
+            _one_vehicle(law, cp, cs[b], p, seas[env], eta[b], nu[b], ua[b], ref[b], noise[b],
+                         t0[env], dt, n_sub, method, log_eta[b], log_nu[b], log_ua[b],
+                         log_vw[b], np.empty(3), np.empty(3), np.empty(3), depth, grid,
+                         log_speed[b], log_alt[b])
 
-# Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
-# raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
-# (seen twice while developing). Compiling per process costs seconds and is always correct.
-@njit
-def env_substeps_serial(law, cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub,  # type: ignore[no-untyped-def]
-                        method, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed,
-                        log_alt):
-    """:func:`env_substeps` on one thread (small batches: threads only cost there)."""
-    vw = np.empty(3)
-    vm = np.empty(3)
-    uc = np.empty(3)
-    for b in range(eta.shape[0]):
-        env = b // n_auvs
-        _one_vehicle(law, cp, cs[b], p, seas[env], eta[b], nu[b], ua[b], ref[b], noise[b],
-                     t0[env], dt, n_sub, method, log_eta[b], log_nu[b], log_ua[b], log_vw[b],
-                     vw, vm, uc, depth, grid, log_speed[b], log_alt[b])
+    @njit
+    def serial(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
+               log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt):
+        vw = np.empty(3)
+        vm = np.empty(3)
+        uc = np.empty(3)
+        for b in range(eta.shape[0]):
+            env = b // n_auvs
+            _one_vehicle(law, cp, cs[b], p, seas[env], eta[b], nu[b], ua[b], ref[b], noise[b],
+                         t0[env], dt, n_sub, method, log_eta[b], log_nu[b], log_ua[b],
+                         log_vw[b], vw, vm, uc, depth, grid, log_speed[b], log_alt[b])
+
+    return parallel, serial
 
 
 @njit(cache=True)
@@ -146,7 +150,7 @@ def ideal_env_substeps(cp, seas, n_auvs, eta, nu, ref, t0, dt, n_sub, log_eta, l
 
     The true water velocity at each sub-step is still logged (the ADCP observation reports it);
     the logged speed is the speed over ground (the water does not act). Shapes as
-    :func:`env_substeps`; ``log_ua`` is not needed (no actuators).
+    :func:`env_kernels`; ``log_ua`` is not needed (no actuators).
     """
     for b in range(eta.shape[0]):
         env = b // n_auvs

@@ -1,0 +1,197 @@
+"""A/B timing of this checkout against another one, in strict alternation (``auvlab bench ab``).
+
+On a shared 2-core machine the same benchmark swings by up to 2x within minutes, so two runs
+one after the other (or side by side, one per core) cannot resolve a 1.2x change. Here two
+long-lived worker processes, one importing the baseline's ``auvlab`` (``PYTHONPATH`` = its
+``src``) and one this checkout's, run the same workload in turns of ``seconds`` each, the order
+swapped every round (ABBA), and the result is the median of the per-round ratios
+current / baseline with its quartiles: drift slower than a round cancels in each ratio.
+
+Workloads use only APIs that older checkouts have too: ``single-env`` (DataCollectionEnv, 2 AUVs,
+ES, random actions; RL steps/s), ``vector-env`` (the batched VectorEnv; RL steps/s summed over
+``n_envs``) and ``closed-loop`` (``run_closed_loop``: 20 S-surface sub-steps of one vehicle in
+the ES sea per call; vehicle sub-steps/s). The baseline worker compiles its numba kernels into
+a fresh cache directory: a worktree's on-disk caches can be stale after a checkout (numba does
+not track inlined dependencies), and a stale cache can crash the process.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+__all__ = ["WORKLOADS", "compare"]
+
+WORKLOADS = ("single-env", "vector-env", "closed-loop")
+_UNITS = {"single-env": "rl_steps_per_s", "vector-env": "rl_steps_per_s",
+          "closed-loop": "vehicle_substeps_per_s"}
+
+
+def compare(baseline_src: Path, workload: str = "single-env", *, rounds: int = 20,
+            seconds: float = 0.5, n_envs: int = 256, threads: int = 1,
+            on_round: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """Time ``workload`` under the baseline and this checkout in alternation.
+
+    Args:
+        baseline_src: the baseline checkout's ``src`` folder (holding ``auvlab/``).
+        workload: one of :data:`WORKLOADS`.
+        rounds: alternations (each runs both sides once).
+        seconds: length of one side's turn [s].
+        n_envs: environments of ``vector-env``.
+        threads: ``NUMBA_NUM_THREADS`` of both workers.
+        on_round: called with (round done, rounds) after each round.
+
+    Returns:
+        ``workload``, ``unit``, ``baseline``, ``rounds``, ``seconds``, ``threads``, ``n_envs``,
+        ``baseline_median``, ``current_median``, ``ratio_median`` (current / baseline, per
+        round), ``ratio_q1``, ``ratio_q3``.
+
+    Raises:
+        ConfigError: unknown workload, a bad count, or no ``auvlab`` package under
+            ``baseline_src``.
+        AuvlabError: a worker failed (its last stderr line is quoted).
+    """
+    from auvlab.errors import AuvlabError, ConfigError
+
+    if workload not in WORKLOADS:
+        raise ConfigError("workload", f"must be one of {', '.join(WORKLOADS)}, got {workload!r}")
+    if rounds < 2 or seconds <= 0.0 or n_envs < 1 or threads < 1:
+        raise ConfigError("rounds", "need rounds >= 2, seconds > 0, n_envs >= 1, threads >= 1")
+    baseline_src = Path(baseline_src).resolve()
+    if not (baseline_src / "auvlab" / "__init__.py").is_file():
+        raise ConfigError("baseline", f"{baseline_src} has no auvlab package (give its src folder)")
+    current_src = Path(__file__).resolve().parents[1]
+    script = str(Path(__file__).resolve())
+    with tempfile.TemporaryDirectory(prefix="auvlab-ab-") as cache:
+        sides = {}
+        for name, src in (("baseline", baseline_src), ("current", current_src)):
+            env = dict(os.environ, PYTHONPATH=str(src), NUMBA_NUM_THREADS=str(threads))
+            if name == "baseline":
+                env["NUMBA_CACHE_DIR"] = cache
+            sides[name] = subprocess.Popen(
+                [sys.executable, script, workload, repr(seconds), str(n_envs)], env=env,
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                text=True, cwd=tempfile.gettempdir())
+        try:
+            for name, p in sides.items():
+                _expect(p, name, "ready")
+            rates: dict[str, list[float]] = {"baseline": [], "current": []}
+            for i in range(rounds):
+                order = ("baseline", "current") if i % 2 == 0 else ("current", "baseline")
+                for name in order:
+                    sides[name].stdin.write("go\n")  # type: ignore[union-attr]
+                    sides[name].stdin.flush()  # type: ignore[union-attr]
+                    rates[name].append(float(_expect(sides[name], name)))
+                if on_round is not None:
+                    on_round(i + 1, rounds)
+        except (OSError, ValueError) as exc:
+            raise AuvlabError(f"bench ab: a worker failed: {exc}") from exc
+        finally:
+            for p in sides.values():
+                p.kill()
+                p.wait()
+    ratios = [c / b for c, b in zip(rates["current"], rates["baseline"], strict=True)]
+    q1, _, q3 = statistics.quantiles(ratios, n=4)
+    return {"workload": workload, "unit": _UNITS[workload], "baseline": str(baseline_src),
+            "rounds": rounds, "seconds": seconds, "threads": threads,
+            "n_envs": n_envs if workload == "vector-env" else 1,
+            "baseline_median": statistics.median(rates["baseline"]),
+            "current_median": statistics.median(rates["current"]),
+            "ratio_median": statistics.median(ratios), "ratio_q1": q1, "ratio_q3": q3}
+
+
+def _expect(p: subprocess.Popen[str], name: str, want: str | None = None) -> str:
+    """One line from worker ``p``; a dead worker's last stderr line becomes the error."""
+    line = p.stdout.readline().strip() if p.stdout else ""
+    if not line or (want is not None and line != want):
+        p.kill()
+        err = [s for s in (p.stderr.read() if p.stderr else "").splitlines() if s.strip()]
+        raise ValueError(f"{name}: {err[-1] if err else 'no output'}")
+    return line
+
+
+def _workload(kind: str, n_envs: int) -> Callable[[], int]:
+    """The work of one call and how many units (RL steps or sub-steps) it did."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    if kind == "single-env":
+        from auvlab.envs.data_collection import DataCollectionEnv
+
+        env = DataCollectionEnv(sea="es", n_auvs=2)
+        env.reset(seed=0)
+        acts = rng.uniform(-1.0, 1.0, (64, 6))
+        count = [0]
+
+        def single() -> int:
+            _, _, term, trunc, _ = env.step(acts[count[0] % 64])
+            count[0] += 1
+            if term or trunc:
+                env.reset()
+            return 1
+
+        return single
+    if kind == "vector-env":
+        from auvlab.envs.vector import DataCollectionVectorEnv
+
+        venv = DataCollectionVectorEnv(num_envs=n_envs, sea="es", n_auvs=2)
+        venv.reset(seed=0)
+        vacts = rng.uniform(-1.0, 1.0, (8, n_envs, 6))
+        count = [0]
+
+        def vector() -> int:
+            venv.step(vacts[count[0] % 8])
+            count[0] += 1
+            return n_envs
+
+        return vector
+    from auvlab.control import make_controller, pack_reference
+    from auvlab.control.closed_loop import run_closed_loop
+    from auvlab.sim.sea.states import build_sea, sea_preset
+    from auvlab.sim.vehicle.remus100 import Remus100Params, VehicleState
+
+    params = Remus100Params()
+    sea = build_sea(sea_preset("es"), 45.0, np.random.default_rng(0))
+    state = VehicleState.zeros(1, depth=20.0)
+    ctrl = make_controller("s-surface", batch=1)
+    ref = pack_reference(1, 1200.0, theta=0.05, psi_dot=0.02)
+
+    def closed_loop() -> int:
+        run_closed_loop(ctrl, params, sea, state, ref, 0.0, 20)
+        return 20
+
+    return closed_loop
+
+
+def _worker(kind: str, seconds: float, n_envs: int) -> None:
+    """Answer each ``go`` on stdin with the rate of one ``seconds``-long turn (a script, run by
+    :func:`compare` under either checkout)."""
+    import time
+
+    work = _workload(kind, n_envs)
+    for _ in range(5):  # compilation and caches
+        work()
+    sys.stdout.write("ready\n")
+    sys.stdout.flush()
+    for line in sys.stdin:
+        if line.strip() != "go":
+            return
+        n, t0 = 0, time.perf_counter()
+        while True:
+            n += work()
+            dt = time.perf_counter() - t0
+            if dt >= seconds:
+                break
+        sys.stdout.write(f"{n / dt!r}\n")
+        sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    sys.path.pop(0)  # this file's folder (src/auvlab): its modules must not shadow top-level ones
+    _worker(sys.argv[1], float(sys.argv[2]), int(sys.argv[3]))
