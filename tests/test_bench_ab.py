@@ -23,17 +23,52 @@ def test_self_comparison_runs_both_sides_and_reports_ratios() -> None:
     assert 0.2 < rec["ratio_median"] < 5.0
 
 
-def test_a_failing_baseline_is_reported_with_its_error(tmp_path: Path) -> None:
+def _baseline(tmp_path: Path, init: str) -> Path:
+    """A fake baseline checkout whose ``auvlab/__init__.py`` is ``init``."""
     pkg = tmp_path / "auvlab"
     pkg.mkdir()
-    (pkg / "__init__.py").write_text("raise ImportError('baseline is broken')\n")
+    (pkg / "__init__.py").write_text(init)
+    return tmp_path
+
+
+@pytest.mark.parametrize("safe_path", [False, True])
+def test_a_failing_baseline_is_reported_with_its_error(tmp_path: Path, safe_path: bool,
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    """Also under PYTHONSAFEPATH (no script folder on sys.path): the worker must import the
+    baseline's package, never fall back to this checkout's."""
+    if safe_path:
+        monkeypatch.setenv("PYTHONSAFEPATH", "1")
+    base = _baseline(tmp_path, "raise ImportError('baseline is broken')\n")
     with pytest.raises(AuvlabError, match="baseline: ImportError: baseline is broken"):
-        compare(tmp_path, "single-env", rounds=2, seconds=0.05)
+        compare(base, "single-env", rounds=2, seconds=0.05)
+
+
+def test_a_chatty_baseline_does_not_hang(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """200 kB on stderr (more than a pipe holds) before failing: reported, not a deadlock (a
+    worker blocked on a full pipe would end as 'no answer' after the timeout)."""
+    import auvlab.bench_ab as ab
+
+    monkeypatch.setattr(ab, "_READY_TIMEOUT_S", 60.0)
+    base = _baseline(tmp_path, "import sys\nsys.stderr.write('w' * 200_000 + '\\n')\n"
+                               "raise ImportError('after the noise')\n")
+    with pytest.raises(AuvlabError, match="after the noise"):
+        compare(base, "single-env", rounds=2, seconds=0.05)
+
+
+def test_a_silent_baseline_times_out(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import auvlab.bench_ab as ab
+
+    monkeypatch.setattr(ab, "_READY_TIMEOUT_S", 3.0)
+    base = _baseline(tmp_path, "import time\ntime.sleep(600)\n")
+    with pytest.raises(AuvlabError, match="baseline: no answer within 3 s"):
+        compare(base, "single-env", rounds=2, seconds=0.05)
 
 
 @pytest.mark.parametrize(("kwargs", "field"), [
     ({"workload": "warp-drive"}, "workload"),
     ({"rounds": 1}, "rounds"),
+    ({"seconds": 0.0}, "seconds"),
+    ({"threads": 0}, "threads"),
 ])
 def test_bad_arguments_name_the_field(kwargs: dict, field: str) -> None:
     with pytest.raises(ConfigError) as exc:

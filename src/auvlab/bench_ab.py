@@ -18,13 +18,14 @@ not track inlined dependencies), and a stale cache can crash the process.
 from __future__ import annotations
 
 import os
+import select
 import statistics
 import subprocess
 import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import IO, Any, NoReturn
 
 __all__ = ["WORKLOADS", "compare"]
 
@@ -55,47 +56,49 @@ def compare(baseline_src: Path, workload: str = "single-env", *, rounds: int = 2
     Raises:
         ConfigError: unknown workload, a bad count, or no ``auvlab`` package under
             ``baseline_src``.
-        AuvlabError: a worker failed (its last stderr line is quoted).
+        AuvlabError: a worker failed, hung or imported another ``auvlab`` than its checkout's
+            (its last stderr line is quoted).
     """
     from auvlab.errors import AuvlabError, ConfigError
 
     if workload not in WORKLOADS:
         raise ConfigError("workload", f"must be one of {', '.join(WORKLOADS)}, got {workload!r}")
-    if rounds < 2 or seconds <= 0.0 or n_envs < 1 or threads < 1:
-        raise ConfigError("rounds", "need rounds >= 2, seconds > 0, n_envs >= 1, threads >= 1")
+    for field, value, low in (("rounds", rounds, 2), ("seconds", seconds, 1e-3),
+                              ("n_envs", n_envs, 1), ("threads", threads, 1)):
+        if not value >= low:
+            raise ConfigError(field, f"must be >= {low:g}, got {value}")
     baseline_src = Path(baseline_src).resolve()
     if not (baseline_src / "auvlab" / "__init__.py").is_file():
         raise ConfigError("baseline", f"{baseline_src} has no auvlab package (give its src folder)")
     current_src = Path(__file__).resolve().parents[1]
     script = str(Path(__file__).resolve())
-    with tempfile.TemporaryDirectory(prefix="auvlab-ab-") as cache:
-        sides = {}
-        for name, src in (("baseline", baseline_src), ("current", current_src)):
-            env = dict(os.environ, PYTHONPATH=str(src), NUMBA_NUM_THREADS=str(threads))
-            if name == "baseline":
-                env["NUMBA_CACHE_DIR"] = cache
-            sides[name] = subprocess.Popen(
-                [sys.executable, script, workload, repr(seconds), str(n_envs)], env=env,
-                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                text=True, cwd=tempfile.gettempdir())
+    turn_timeout = 60.0 + 20.0 * seconds  # one turn, generously (a slow hour is 2x slower)
+    with tempfile.TemporaryDirectory(prefix="auvlab-ab-") as tmp:
+        sides: dict[str, subprocess.Popen[str]] = {}
+        errs: dict[str, IO[str]] = {}
         try:
-            for name, p in sides.items():
-                _expect(p, name, "ready")
-            rates: dict[str, list[float]] = {"baseline": [], "current": []}
-            for i in range(rounds):
-                order = ("baseline", "current") if i % 2 == 0 else ("current", "baseline")
-                for name in order:
-                    sides[name].stdin.write("go\n")  # type: ignore[union-attr]
-                    sides[name].stdin.flush()  # type: ignore[union-attr]
-                    rates[name].append(float(_expect(sides[name], name)))
-                if on_round is not None:
-                    on_round(i + 1, rounds)
-        except (OSError, ValueError) as exc:
+            for name, src in (("baseline", baseline_src), ("current", current_src)):
+                env = dict(os.environ, PYTHONPATH=str(src), NUMBA_NUM_THREADS=str(threads),
+                           AUVLAB_AB_SRC=str(src))
+                if name == "baseline":
+                    env["NUMBA_CACHE_DIR"] = str(Path(tmp) / "numba")
+                # stderr to a file, not a pipe: a chatty worker must not block on a full pipe
+                errs[name] = open(Path(tmp) / f"{name}.err", "w+")  # noqa: SIM115 - closed below
+                sides[name] = subprocess.Popen(
+                    [sys.executable, script, workload, repr(seconds), str(n_envs)], env=env,
+                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=errs[name], text=True,
+                    cwd=tempfile.gettempdir())
+            for name, p in sides.items():  # compiling from a cold cache can take minutes
+                _expect(p, errs[name], name, _READY_TIMEOUT_S, "ready")
+            rates = _rounds(sides, errs, rounds, turn_timeout, on_round)
+        except (OSError, _WorkerError) as exc:
             raise AuvlabError(f"bench ab: a worker failed: {exc}") from exc
         finally:
             for p in sides.values():
                 p.kill()
                 p.wait()
+            for f in errs.values():
+                f.close()
     ratios = [c / b for c, b in zip(rates["current"], rates["baseline"], strict=True)]
     q1, _, q3 = statistics.quantiles(ratios, n=4)
     return {"workload": workload, "unit": _UNITS[workload], "baseline": str(baseline_src),
@@ -106,14 +109,58 @@ def compare(baseline_src: Path, workload: str = "single-env", *, rounds: int = 2
             "ratio_median": statistics.median(ratios), "ratio_q1": q1, "ratio_q3": q3}
 
 
-def _expect(p: subprocess.Popen[str], name: str, want: str | None = None) -> str:
-    """One line from worker ``p``; a dead worker's last stderr line becomes the error."""
-    line = p.stdout.readline().strip() if p.stdout else ""
-    if not line or (want is not None and line != want):
-        p.kill()
-        err = [s for s in (p.stderr.read() if p.stderr else "").splitlines() if s.strip()]
-        raise ValueError(f"{name}: {err[-1] if err else 'no output'}")
+_READY_TIMEOUT_S = 900.0
+
+
+class _WorkerError(Exception):
+    """A worker died, hung, or answered something else."""
+
+
+def _rounds(sides: dict[str, subprocess.Popen[str]], errs: dict[str, IO[str]], rounds: int,
+            timeout_s: float, on_round: Callable[[int, int], None] | None
+            ) -> dict[str, list[float]]:
+    """The alternation: each round times both sides, the order swapped every round (ABBA)."""
+    rates: dict[str, list[float]] = {name: [] for name in sides}
+    for i in range(rounds):
+        order = ("baseline", "current") if i % 2 == 0 else ("current", "baseline")
+        for name in order:
+            p = sides[name]
+            try:
+                p.stdin.write("go\n")  # type: ignore[union-attr]
+                p.stdin.flush()  # type: ignore[union-attr]
+            except OSError:
+                _fail(p, errs[name], name, "")
+            line = _expect(p, errs[name], name, timeout_s)
+            try:
+                rates[name].append(float(line))
+            except ValueError:
+                _fail(p, errs[name], name, f"printed {line[:200]!r}, not a rate")
+        if on_round is not None:
+            on_round(i + 1, rounds)
+    return rates
+
+
+def _expect(p: subprocess.Popen[str], err: IO[str], name: str, timeout_s: float,
+            want: str | None = None) -> str:
+    """One line from worker ``p`` within ``timeout_s`` (and equal to ``want`` if given)."""
+    assert p.stdout is not None
+    if not select.select([p.stdout], [], [], timeout_s)[0]:
+        _fail(p, err, name, f"no answer within {timeout_s:g} s")
+    line = p.stdout.readline().strip()
+    if not line:
+        _fail(p, err, name, "")
+    if want is not None and line != want:
+        _fail(p, err, name, f"printed {line[:200]!r}, not {want!r}")
     return line
+
+
+def _fail(p: subprocess.Popen[str], err: IO[str], name: str, why: str) -> NoReturn:
+    """Kill worker ``p`` and raise; without a ``why``, its last line on ``err`` is the reason."""
+    p.kill()
+    p.wait()
+    err.seek(0)
+    lines = [s for s in err.read().splitlines() if s.strip()]
+    raise _WorkerError(f"{name}: {why or (lines[-1] if lines else 'exited without output')}")
 
 
 def _workload(kind: str, n_envs: int) -> Callable[[], int]:
@@ -193,5 +240,15 @@ def _worker(kind: str, seconds: float, n_envs: int) -> None:
 
 
 if __name__ == "__main__":
-    sys.path.pop(0)  # this file's folder (src/auvlab): its modules must not shadow top-level ones
+    # this file's folder (src/auvlab) is sys.path[0] unless Python runs with -P/PYTHONSAFEPATH:
+    # its modules must not shadow top-level ones
+    if sys.path and Path(sys.path[0]).resolve() == Path(__file__).resolve().parent:
+        sys.path.pop(0)
+    import auvlab
+
+    want = Path(os.environ["AUVLAB_AB_SRC"]).resolve()
+    got = Path(auvlab.__file__).resolve().parents[1]
+    if got != want:  # e.g. an installed auvlab that PYTHONPATH does not override
+        sys.stderr.write(f"RuntimeError: imported auvlab from {got}, not from {want}\n")
+        sys.exit(1)
     _worker(sys.argv[1], float(sys.argv[2]), int(sys.argv[3]))
