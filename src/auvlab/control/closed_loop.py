@@ -96,21 +96,14 @@ def closed_loop_kernels(law):  # type: ignore[no-untyped-def]
     on disk (numba cannot cache closures); compiling costs seconds once per law and process.
     """
 
-    @njit(parallel=True)
-    def parallel(cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
-                 log_eta, log_nu, log_ua, log_uc, log_vw):
+    # one body, compiled twice (prange is range where parallel is off), as the sonar kernels
+    def kernel(cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
+               log_eta, log_nu, log_ua, log_uc, log_vw):
         for b in prange(eta.shape[0]):
             _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,
                           log_eta, log_nu, log_ua, log_uc, log_vw, b)
 
-    @njit
-    def serial(cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
-               log_eta, log_nu, log_ua, log_uc, log_vw):
-        for b in range(eta.shape[0]):
-            _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,
-                          log_eta, log_nu, log_ua, log_uc, log_vw, b)
-
-    return parallel, serial
+    return njit(parallel=True)(kernel), njit(kernel)
 
 
 @dataclass(frozen=True, slots=True)

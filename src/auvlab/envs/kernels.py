@@ -118,9 +118,9 @@ def env_kernels(law):  # type: ignore[no-untyped-def]
     on every call); compiled once per law and process, not cached on disk (closures).
     """
 
-    @njit(parallel=True)
-    def parallel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
-                 log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt):
+    # one body, compiled twice (prange is range where parallel is off), as the sonar kernels
+    def kernel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
+               log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt):
         for b in prange(eta.shape[0]):
             env = b // n_auvs
             _one_vehicle(law, cp, cs[b], p, seas[env], eta[b], nu[b], ua[b], ref[b], noise[b],
@@ -128,19 +128,7 @@ def env_kernels(law):  # type: ignore[no-untyped-def]
                          log_vw[b], np.empty(3), np.empty(3), np.empty(3), depth, grid,
                          log_speed[b], log_alt[b])
 
-    @njit
-    def serial(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
-               log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt):
-        vw = np.empty(3)
-        vm = np.empty(3)
-        uc = np.empty(3)
-        for b in range(eta.shape[0]):
-            env = b // n_auvs
-            _one_vehicle(law, cp, cs[b], p, seas[env], eta[b], nu[b], ua[b], ref[b], noise[b],
-                         t0[env], dt, n_sub, method, log_eta[b], log_nu[b], log_ua[b],
-                         log_vw[b], vw, vm, uc, depth, grid, log_speed[b], log_alt[b])
-
-    return parallel, serial
+    return njit(parallel=True)(kernel), njit(kernel)
 
 
 @njit(cache=True)

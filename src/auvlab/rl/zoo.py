@@ -335,7 +335,8 @@ def rescore_shipped(names: Sequence[str] | None = None,
     from auvlab.rl.train import versions
 
     mpath = Path(manifest) if manifest is not None else default_manifest_path()
-    entries = {e.name: e for e in read_manifest(mpath).policies}
+    current = read_manifest(mpath)
+    entries = {e.name: e for e in current.policies}
     todo = list(entries) if names is None else list(names)
     unknown = sorted(set(todo) - set(entries))
     if unknown:
@@ -346,7 +347,6 @@ def rescore_shipped(names: Sequence[str] | None = None,
         if not (mpath.parent / entries[n].file).is_file():
             raise DataFileError(str(mpath.parent / entries[n].file), "policy file missing")
     stamp = {**versions(), "date": datetime.now(UTC).strftime("%Y-%m-%d")}
-    current = read_manifest(mpath)
     for n in todo:
         e = entries[n]
         scores = _scores(cfgs[n], mpath.parent / e.file, e.eval_episodes, e.eval_seed)
