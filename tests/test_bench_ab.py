@@ -23,6 +23,12 @@ def test_self_comparison_runs_both_sides_and_reports_ratios() -> None:
     assert 0.2 < rec["ratio_median"] < 5.0
 
 
+def test_sonar_workload_counts_the_batch_of_vehicles() -> None:
+    rec = compare(SRC, "sonar", rounds=2, seconds=0.05, n_envs=16)
+    assert rec["unit"] == "vehicles_per_s" and rec["n_envs"] == 16
+    assert rec["baseline_median"] > 100 and rec["current_median"] > 100
+
+
 def _baseline(tmp_path: Path, init: str) -> Path:
     """A fake baseline checkout whose ``auvlab/__init__.py`` is ``init``."""
     pkg = tmp_path / "auvlab"

@@ -244,6 +244,32 @@ def _water_velocity(s: BenchSettings) -> list[dict[str, Any]]:
     return out
 
 
+@sim_case("vehicle_in_sea")
+def _vehicle_in_sea(s: BenchSettings) -> list[dict[str, Any]]:
+    """The full vehicle sub-step with waves: sea -> vehicle, commands held, no controller.
+
+    :func:`auvlab.sim.in_sea.step_in_sea`, 20 sub-steps per call, the ES sea evaluated at every
+    vehicle and sub-step. Next to the ``dynamics`` case (still water, same kernel otherwise) the
+    difference is the wave sum; the ``closed_loop`` case adds the ADCP and the control law.
+    """
+    import numba
+
+    from auvlab.sim.in_sea import step_in_sea
+    from auvlab.sim.vehicle.remus100 import SERIAL_BELOW, Remus100Params
+
+    params, sea, n_sub = Remus100Params(), _es_sea(), 20
+    out = []
+    for batch in s.batches:
+        state, uc, _ = _dynamics_inputs(batch)
+        rate = best_rate(lambda st=state, u=uc: step_in_sea(params, sea, st, u, 0.0, n_sub),
+                         batch * n_sub, s)
+        threads = numba.get_num_threads() if batch >= SERIAL_BELOW else 1
+        out.append(record("vehicle_in_sea", batch=batch, backend="numba", waves=True,
+                          vehicle_substeps_per_s=rate, n_sub=n_sub, threads=threads,
+                          integrator=params.config.integrator))
+    return out
+
+
 @sim_case("closed_loop")
 def _closed_loop(s: BenchSettings) -> list[dict[str, Any]]:
     """One RL step of the paper per call: 20 x (sea -> ADCP -> controller -> vehicle) sub-steps.

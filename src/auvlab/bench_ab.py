@@ -9,10 +9,12 @@ current / baseline with its quartiles: drift slower than a round cancels in each
 
 Workloads use only APIs that older checkouts have too: ``single-env`` (DataCollectionEnv, 2 AUVs,
 ES, random actions; RL steps/s), ``vector-env`` (the batched VectorEnv; RL steps/s summed over
-``n_envs``) and ``closed-loop`` (``run_closed_loop``: 20 S-surface sub-steps of one vehicle in
-the ES sea per call; vehicle sub-steps/s). The baseline worker compiles its numba kernels into
-a fresh cache directory: a worktree's on-disk caches can be stale after a checkout (numba does
-not track inlined dependencies), and a stale cache can crash the process.
+``n_envs``), ``closed-loop`` (``run_closed_loop``: 20 S-surface sub-steps of one vehicle in
+the ES sea per call; vehicle sub-steps/s) and ``sonar`` (``sonar_ranges`` of the 2 ``n_envs``
+AUVs of a VectorEnv over the default seabed, after one call for 2 AUVs, as a single env makes
+before a VectorEnv in ``auvlab bench env``; vehicles/s). The baseline worker compiles its
+numba kernels into a fresh cache directory: a worktree's on-disk caches can be stale after a
+checkout (numba does not track inlined dependencies), and a stale cache can crash the process.
 """
 
 from __future__ import annotations
@@ -29,9 +31,9 @@ from typing import IO, Any, NoReturn
 
 __all__ = ["WORKLOADS", "compare"]
 
-WORKLOADS = ("single-env", "vector-env", "closed-loop")
+WORKLOADS = ("single-env", "vector-env", "closed-loop", "sonar")
 _UNITS = {"single-env": "rl_steps_per_s", "vector-env": "rl_steps_per_s",
-          "closed-loop": "vehicle_substeps_per_s"}
+          "closed-loop": "vehicle_substeps_per_s", "sonar": "vehicles_per_s"}
 
 
 def compare(baseline_src: Path, workload: str = "single-env", *, rounds: int = 20,
@@ -103,7 +105,7 @@ def compare(baseline_src: Path, workload: str = "single-env", *, rounds: int = 2
     q1, _, q3 = statistics.quantiles(ratios, n=4)
     return {"workload": workload, "unit": _UNITS[workload], "baseline": str(baseline_src),
             "rounds": rounds, "seconds": seconds, "threads": threads,
-            "n_envs": n_envs if workload == "vector-env" else 1,
+            "n_envs": n_envs if workload in ("vector-env", "sonar") else 1,
             "baseline_median": statistics.median(rates["baseline"]),
             "current_median": statistics.median(rates["current"]),
             "ratio_median": statistics.median(ratios), "ratio_q1": q1, "ratio_q3": q3}
@@ -198,6 +200,8 @@ def _workload(kind: str, n_envs: int) -> Callable[[], int]:
             return n_envs
 
         return vector
+    if kind == "sonar":
+        return _sonar_workload(rng, 2 * n_envs)
     from auvlab.control import make_controller, pack_reference
     from auvlab.control.closed_loop import run_closed_loop
     from auvlab.sim.sea.states import build_sea, sea_preset
@@ -214,6 +218,34 @@ def _workload(kind: str, n_envs: int) -> Callable[[], int]:
         return 20
 
     return closed_loop
+
+
+def _sonar_workload(rng: Any, n: int) -> Callable[[], int]:
+    import numpy as np
+
+    from auvlab.envs.kernels import seabed_bounds, sonar_ranges
+    from auvlab.sim.sensors.sonar import Sonar
+    from auvlab.sim.terrain import TerrainConfig, make_bathymetry
+
+    bt, sonar = make_bathymetry(TerrainConfig()), Sonar()
+    bounds = seabed_bounds(bt.depth, bt.dx, bt.dy)
+
+    def call_for(batch: int) -> Callable[[], None]:
+        eta = np.column_stack([rng.uniform(0, 200, (batch, 2)), rng.uniform(5, 40, batch),
+                               rng.uniform(-0.2, 0.2, (batch, 2)), rng.uniform(-3, 3, batch)])
+        out = np.empty((batch, sonar.n_beams))
+        args = (eta, sonar.beams, bt.depth, bt.x0, bt.y0, bt.dx, bt.dy, np.zeros((0, 2)),
+                np.zeros(0), sonar.cfg.max_range, sonar.cfg.step, out)
+        return lambda: sonar_ranges(*args, bounds=bounds)
+
+    call_for(2)()  # the one-thread kernel compiles first
+    big = call_for(n)
+
+    def ranges() -> int:
+        big()
+        return n
+
+    return ranges
 
 
 def _worker(kind: str, seconds: float, n_envs: int) -> None:

@@ -21,5 +21,8 @@ def test_bench_sim_quick_records() -> None:
     cases = {(r["case"], r["backend"], r["batch"]) for r in records}
     for backend in ("numba", "numpy"):
         assert ("dynamics", backend, 1) in cases and ("dynamics", backend, 1024) in cases
+    for batch in (1, 1024):  # the full vehicle sub-step with waves, and with the controller
+        assert ("vehicle_in_sea", "numba", batch) in cases
+        assert ("closed_loop_s-surface", "numba", batch) in cases
     top = next(r for r in records if r["case"] == "top_speed_1525rpm")
     assert 2.3 <= top["top_speed_m_s"] <= 2.6

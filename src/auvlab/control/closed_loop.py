@@ -31,13 +31,10 @@ from auvlab.sim.sea.kernels import water_velocity_point
 from auvlab.sim.sea.states import Sea
 from auvlab.sim.vehicle.kernels import substep
 from auvlab.sim.vehicle.params import Remus100Params
-from auvlab.sim.vehicle.remus100 import SERIAL_BELOW, VehicleState, step_numpy
+from auvlab.sim.vehicle.remus100 import SERIAL_BELOW, VehicleState, integrator_code, step_numpy
 
 __all__ = ["ClosedLoopLog", "closed_loop_kernels", "run_closed_loop",
            "run_closed_loop_reference", "draw_adcp_noise"]
-
-_METHODS = {"euler": 0, "rk4": 1}
-
 
 # Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
 # raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
@@ -96,7 +93,8 @@ def closed_loop_kernels(law):  # type: ignore[no-untyped-def]
     on disk (numba cannot cache closures); compiling costs seconds once per law and process.
     """
 
-    # one body, compiled twice (prange is range where parallel is off), as the sonar kernels
+    # one body compiled twice (prange is range where parallel is off); safe only because these
+    # closures are not cached on disk (see _sonar_parallel in auvlab.envs.kernels)
     def kernel(cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
                log_eta, log_nu, log_ua, log_uc, log_vw):
         for b in prange(eta.shape[0]):
@@ -155,7 +153,7 @@ def _prepare(controller, params, state, ref, n_sub, noise):  # type: ignore[no-u
         raise ConfigError("noise", f"expected shape ({b}, {n_sub}, 3), got {noise.shape}")
     if controller.state.data.shape[0] != b:
         controller.reset(batch=b)
-    method = _METHODS[params.config.integrator]
+    method = integrator_code(params)
     return ref, noise, method
 
 

@@ -118,7 +118,8 @@ def env_kernels(law):  # type: ignore[no-untyped-def]
     on every call); compiled once per law and process, not cached on disk (closures).
     """
 
-    # one body, compiled twice (prange is range where parallel is off), as the sonar kernels
+    # one body compiled twice (prange is range where parallel is off); safe only because these
+    # closures are not cached on disk (see _sonar_parallel in auvlab.envs.kernels)
     def kernel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
                log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt):
         for b in prange(eta.shape[0]):
@@ -230,72 +231,88 @@ def seabed_bounds(depth: np.ndarray, dx: float, dy: float) -> tuple[float, float
 _CLEAR_MARGIN = 1e-9  # [m]
 
 
-def _sonar_impl(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step, d_min,  # type: ignore[no-untyped-def]
-                slope, out):
+@njit(cache=True)
+def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step,  # type: ignore[no-untyped-def]
+                   d_min, slope, out):
+    """Every beam of vehicle ``b`` (the body of both batch sonar kernels below)."""
     n_s = int(math.ceil((max_range + step) / step - 1e-12))
     # np.arange(0, max_range + step, step) has ceil((max_range + step) / step) samples
     z_clear = d_min - _CLEAR_MARGIN
+    cph, sph = math.cos(eta[b, 3]), math.sin(eta[b, 3])
+    cth, sth = math.cos(eta[b, 4]), math.sin(eta[b, 4])
+    cps, sps = math.cos(eta[b, 5]), math.sin(eta[b, 5])
+    ox, oy, oz = eta[b, 0], eta[b, 1], eta[b, 2]
+    for n in range(beams.shape[0]):
+        bx, by, bz = beams[n, 0], beams[n, 1], beams[n, 2]
+        # R = Rz(psi) Ry(theta) Rx(phi) (Fossen 2021 Eq. 2.18), body -> NED
+        dxr = (cps * cth * bx + (-sps * cph + cps * sth * sph) * by
+               + (sps * sph + cps * cph * sth) * bz)
+        dyr = (sps * cth * bx + (cps * cph + sph * sth * sps) * by
+               + (-cps * sph + sth * sps * cph) * bz)
+        dzr = -sth * bx + cth * sph * by + cth * cph * bz
+        # clearance lost per sample, at most
+        rate = (dzr + slope * math.sqrt(dxr * dxr + dyr * dyr)) * step
+        r = max_range
+        prev = 0.0
+        k = 0
+        while k < n_s:
+            s = min(k * step, max_range)
+            zs = oz + s * dzr
+            if zs < z_clear:
+                c = d_min - zs  # no lookup: every node is at least this deep
+            else:
+                g = zs - bilinear_depth(depth, x0, y0, dx, dy, ox + s * dxr, oy + s * dyr)
+                if g >= 0.0:
+                    if k == 0:
+                        r = 0.0
+                    else:
+                        lo, hi = prev, s
+                        for _ in range(24):
+                            mid = 0.5 * (lo + hi)
+                            gm = oz + mid * dzr - bilinear_depth(
+                                depth, x0, y0, dx, dy, ox + mid * dxr, oy + mid * dyr)
+                            if gm >= 0.0:
+                                hi = mid
+                            else:
+                                lo = mid
+                        r = 0.5 * (lo + hi)
+                    break
+                c = -g
+            c -= _CLEAR_MARGIN
+            # samples after k that are provably clear; a NaN (a non-finite pose) skips none
+            if not c > 0.0:
+                skip = 0
+            elif not rate > 0.0:
+                skip = n_s if rate <= 0.0 else 0
+            elif c >= rate * n_s:
+                skip = n_s
+            else:
+                skip = int(c / rate)
+            k += skip
+            prev = min(k * step, max_range) if skip else s
+            k += 1
+        if radii.shape[0] > 0:
+            r = min(r, _ray_cylinders(ox, oy, dxr, dyr, centers, radii, max_range))
+        out[b, n] = r
+
+
+# Two functions, not one body compiled twice: numba's on-disk cache keys an entry on the
+# function's bytecode and signature but not on its flags, so njit(cache=True, parallel=True)(f)
+# and njit(cache=True)(f) share one entry, and whichever compiled first was loaded for both.
+@njit(cache=True, parallel=True)
+def _sonar_parallel(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step, d_min,  # type: ignore[no-untyped-def]
+                    slope, out):
     for b in prange(eta.shape[0]):
-        cph, sph = math.cos(eta[b, 3]), math.sin(eta[b, 3])
-        cth, sth = math.cos(eta[b, 4]), math.sin(eta[b, 4])
-        cps, sps = math.cos(eta[b, 5]), math.sin(eta[b, 5])
-        ox, oy, oz = eta[b, 0], eta[b, 1], eta[b, 2]
-        for n in range(beams.shape[0]):
-            bx, by, bz = beams[n, 0], beams[n, 1], beams[n, 2]
-            # R = Rz(psi) Ry(theta) Rx(phi) (Fossen 2021 Eq. 2.18), body -> NED
-            dxr = (cps * cth * bx + (-sps * cph + cps * sth * sph) * by
-                   + (sps * sph + cps * cph * sth) * bz)
-            dyr = (sps * cth * bx + (cps * cph + sph * sth * sps) * by
-                   + (-cps * sph + sth * sps * cph) * bz)
-            dzr = -sth * bx + cth * sph * by + cth * cph * bz
-            # clearance lost per sample, at most
-            rate = (dzr + slope * math.sqrt(dxr * dxr + dyr * dyr)) * step
-            r = max_range
-            prev = 0.0
-            k = 0
-            while k < n_s:
-                s = min(k * step, max_range)
-                zs = oz + s * dzr
-                if zs < z_clear:
-                    c = d_min - zs  # no lookup: every node is at least this deep
-                else:
-                    g = zs - bilinear_depth(depth, x0, y0, dx, dy, ox + s * dxr, oy + s * dyr)
-                    if g >= 0.0:
-                        if k == 0:
-                            r = 0.0
-                        else:
-                            lo, hi = prev, s
-                            for _ in range(24):
-                                mid = 0.5 * (lo + hi)
-                                gm = oz + mid * dzr - bilinear_depth(
-                                    depth, x0, y0, dx, dy, ox + mid * dxr, oy + mid * dyr)
-                                if gm >= 0.0:
-                                    hi = mid
-                                else:
-                                    lo = mid
-                            r = 0.5 * (lo + hi)
-                        break
-                    c = -g
-                c -= _CLEAR_MARGIN
-                # samples after k that are provably clear; a NaN (a non-finite pose) skips none
-                if not c > 0.0:
-                    skip = 0
-                elif not rate > 0.0:
-                    skip = n_s if rate <= 0.0 else 0
-                elif c >= rate * n_s:
-                    skip = n_s
-                else:
-                    skip = int(c / rate)
-                k += skip
-                prev = min(k * step, max_range) if skip else s
-                k += 1
-            if radii.shape[0] > 0:
-                r = min(r, _ray_cylinders(ox, oy, dxr, dyr, centers, radii, max_range))
-            out[b, n] = r
+        _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step,
+                       d_min, slope, out)
 
 
-_sonar_parallel = njit(cache=True, parallel=True)(_sonar_impl)
-_sonar_serial = njit(cache=True)(_sonar_impl)
+@njit(cache=True)
+def _sonar_serial(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step, d_min,  # type: ignore[no-untyped-def]
+                  slope, out):
+    for b in range(eta.shape[0]):
+        _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step,
+                       d_min, slope, out)
 
 
 @njit(cache=True, inline="always")

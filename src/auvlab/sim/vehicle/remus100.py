@@ -65,6 +65,8 @@ __all__ = [
     "step",
     "step_numpy",
     "step_numba",
+    "as_batch",
+    "integrator_code",
     "BACKENDS",
     "SERIAL_BELOW",
 ]
@@ -295,7 +297,12 @@ def rates_numpy(params: Remus100Params, eta: FloatArray, nu: FloatArray, u_actua
     return nu_dot, actuator_rates(params, u_sat, u_control), u_sat
 
 
-def _as_batch(x: ArrayLike, B: int, k: int, name: str) -> FloatArray:
+def as_batch(x: ArrayLike, B: int, k: int, name: str) -> FloatArray:
+    """``x`` as a contiguous (B, k) float64 array; a (k,) row is broadcast to every vehicle.
+
+    Raises:
+        ConfigError: naming ``name`` when the shape is neither (B, k) nor (k,).
+    """
     a = np.asarray(x, dtype=np.float64)
     if a.ndim == 1:
         a = a[None, :]
@@ -338,6 +345,11 @@ _NUMPY_METHODS = {"euler": _euler_numpy, "rk4": _rk4_numpy}
 _KERNEL_METHODS = {"euler": kernels.EULER, "rk4": kernels.RK4}
 
 
+def integrator_code(params: Remus100Params) -> int:
+    """The kernels' ``method`` argument for ``params.config.integrator`` (0 Euler, 1 RK4)."""
+    return _KERNEL_METHODS[params.config.integrator]
+
+
 def step_numpy(params: Remus100Params, eta: FloatArray, nu: FloatArray, ua: FloatArray,
                uc: FloatArray, vw: FloatArray, dt: float, n_sub: int
                ) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -352,22 +364,9 @@ def step_numba(params: Remus100Params, eta: FloatArray, nu: FloatArray, ua: Floa
                uc: FloatArray, vw: FloatArray, dt: float, n_sub: int
                ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """``n_sub`` fused sub-steps of the numba backend (threads for B >= :data:`SERIAL_BELOW`)."""
-    p = _packed(params)
+    p = params.pack()
     fn = kernels.step_batch if eta.shape[0] >= SERIAL_BELOW else kernels.step_batch_serial
-    return fn(p, eta, nu, ua, uc, vw, dt, n_sub, _KERNEL_METHODS[params.config.integrator])
-
-
-_PACK_CACHE: dict[int, tuple[Remus100Params, FloatArray]] = {}
-
-
-def _packed(params: Remus100Params) -> FloatArray:
-    hit = _PACK_CACHE.get(id(params))
-    if hit is None or hit[0] is not params:
-        if len(_PACK_CACHE) > 64:
-            _PACK_CACHE.clear()
-        hit = (params, params.pack())
-        _PACK_CACHE[id(params)] = hit
-    return hit[1]
+    return fn(p, eta, nu, ua, uc, vw, dt, n_sub, integrator_code(params))
 
 
 Backend = Callable[..., tuple[FloatArray, FloatArray, FloatArray]]
@@ -410,8 +409,8 @@ def step(params: Remus100Params, state: VehicleState, u_control: ArrayLike,
     if not h > 0.0:
         raise ConfigError("dt", f"must be > 0, got {dt}")
     B = state.batch
-    uc = _as_batch(u_control, B, 3, "u_control")
-    vw = np.zeros((B, 3)) if v_water is None else _as_batch(v_water, B, 3, "v_water")
+    uc = as_batch(u_control, B, 3, "u_control")
+    vw = np.zeros((B, 3)) if v_water is None else as_batch(v_water, B, 3, "v_water")
     eta, nu, ua = fn(params, np.ascontiguousarray(state.eta), np.ascontiguousarray(state.nu),
                      np.ascontiguousarray(state.u_actual), uc, vw, h, int(n_sub))
     return VehicleState(eta, nu, ua)
