@@ -3,13 +3,18 @@
 numba's cache index keys an entry on the function's bytecode and signature, not on its flags,
 so ``njit(cache=True, parallel=True)(f)`` and ``njit(cache=True)(f)`` share one entry: the one
 compiled second loads the first's machine code (a threaded kernel then runs on one thread, or
-the reverse). This walks every auvlab module and checks that cached dispatchers are distinct.
+the reverse). This walks every auvlab module - module attributes, the values of module-level
+dicts, tuples and lists, and class attributes - and checks that no two distinct cached
+dispatchers wrap one function, whichever modules hold them. Dispatchers made inside a function
+(the law-bound closures) are not seen; they are not cached on disk.
 """
 
 from __future__ import annotations
 
 import importlib
 import pkgutil
+from collections.abc import Iterator
+from typing import Any
 
 from numba.core.caching import NullCache
 from numba.core.registry import CPUDispatcher
@@ -17,28 +22,39 @@ from numba.core.registry import CPUDispatcher
 import auvlab
 
 
-def _cached_dispatchers() -> dict[str, list[str]]:
-    by_func: dict[str, list[str]] = {}
+def _candidates(obj: Any, depth: int = 0) -> Iterator[Any]:
+    yield obj
+    if depth > 1:
+        return
+    if isinstance(obj, dict):
+        for v in obj.values():
+            yield from _candidates(v, depth + 1)
+    elif isinstance(obj, (tuple, list)):
+        for v in obj:
+            yield from _candidates(v, depth + 1)
+    elif isinstance(obj, type):
+        for v in vars(obj).values():
+            yield from _candidates(getattr(v, "__func__", v), depth + 1)
+
+
+def _cached_dispatchers() -> dict[int, tuple[Any, set[str]]]:
+    """id(py_func) -> (py_func, names of the distinct cached dispatchers wrapping it)."""
+    seen: dict[int, tuple[Any, dict[int, str]]] = {}
     for mod in pkgutil.walk_packages(auvlab.__path__, "auvlab."):
         if mod.name.endswith("__main__"):  # runs the CLI
             continue
         m = importlib.import_module(mod.name)
-        for name, obj in vars(m).items():
-            if isinstance(obj, CPUDispatcher) and not isinstance(obj._cache, NullCache):
-                f = obj.py_func
-                key = f"{f.__module__}.{f.__qualname__}"
-                if f"{m.__name__}.{name}" not in by_func.setdefault(key, []):
-                    by_func[key].append(f"{m.__name__}.{name}")
-    return by_func
+        for name, obj in list(vars(m).items()):
+            for d in _candidates(obj):
+                if isinstance(d, CPUDispatcher) and not isinstance(d._cache, NullCache):
+                    entry = seen.setdefault(id(d.py_func), (d.py_func, {}))
+                    entry[1].setdefault(id(d), f"{m.__name__}.{name}")
+    return {k: (f, set(names.values())) for k, (f, names) in seen.items()}
 
 
 def test_cached_dispatchers_wrap_distinct_functions() -> None:
-    by_func = _cached_dispatchers()
-    assert len(by_func) > 20  # the walk found the kernels
-    shared = {}
-    for func, names in by_func.items():
-        # the same dispatcher re-exported by another module is fine; two dispatchers are not
-        owners = {n for n in names if n.rsplit(".", 1)[0] == func.rsplit(".", 1)[0]}
-        if len(owners) > 1:
-            shared[func] = sorted(owners)
+    found = _cached_dispatchers()
+    assert len(found) > 20  # the walk found the kernels
+    shared = {f"{f.__module__}.{f.__qualname__}": sorted(names)
+              for f, names in found.values() if len(names) > 1}
     assert not shared, f"cached dispatchers sharing one function: {shared}"

@@ -7,12 +7,13 @@ long-lived worker processes, one importing the baseline's ``auvlab`` (``PYTHONPA
 swapped every round (ABBA), and the result is the median of the per-round ratios
 current / baseline with its quartiles: drift slower than a round cancels in each ratio.
 
-Workloads use only APIs that older checkouts have too: ``single-env`` (DataCollectionEnv, 2 AUVs,
-ES, random actions; RL steps/s), ``vector-env`` (the batched VectorEnv; RL steps/s summed over
-``n_envs``), ``closed-loop`` (``run_closed_loop``: 20 S-surface sub-steps of one vehicle in
-the ES sea per call; vehicle sub-steps/s) and ``sonar`` (``sonar_ranges`` of the 2 ``n_envs``
-AUVs of a VectorEnv over the default seabed, after one call for 2 AUVs, as a single env makes
-before a VectorEnv in ``auvlab bench env``; vehicles/s). The baseline worker compiles its
+Workloads use only APIs that older checkouts have too (``sonar`` needs ``seabed_bounds``, from
+1245357 on): ``single-env`` (DataCollectionEnv, 2 AUVs, ES, random actions; RL steps/s),
+``vector-env`` (the batched VectorEnv; RL steps/s summed over ``n_envs``), ``closed-loop``
+(``run_closed_loop``: 20 S-surface sub-steps of one vehicle in the ES sea per call; vehicle
+sub-steps/s) and ``sonar`` (``sonar_ranges`` of the 2 ``n_envs`` AUVs of a VectorEnv over the
+default seabed, after one call for 2 AUVs, as a single env makes before a VectorEnv in
+``auvlab bench env``; vehicles/s). The baseline worker compiles its
 numba kernels into a fresh cache directory: a worktree's on-disk caches can be stale after a
 checkout (numba does not track inlined dependencies), and a stale cache can crash the process.
 """

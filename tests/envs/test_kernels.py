@@ -57,6 +57,14 @@ def test_sonar_kernel_equals_numpy_sonar(terrain: str, step: float) -> None:
         sonar_ranges(eta, sonar.beams, bathy.depth, bathy.x0, bathy.y0, bathy.dx, bathy.dy,
                      cyl.center, cyl.radius, sonar.cfg.max_range, sonar.cfg.step, o, bounds)
     np.testing.assert_array_equal(skip, full)
+    # the one-thread kernel (batches under 32) gives the threaded kernel's ranges, bit for bit
+    from auvlab.envs.kernels import _sonar_serial
+
+    serial = np.empty_like(ref)
+    _sonar_serial(eta, sonar.beams, bathy.depth, bathy.x0, bathy.y0, bathy.dx, bathy.dy,
+                  cyl.center, cyl.radius, sonar.cfg.max_range, sonar.cfg.step,
+                  *seabed_bounds(bathy.depth, bathy.dx, bathy.dy), serial)
+    np.testing.assert_array_equal(serial, skip)
 
 
 def test_env_kernel_equals_closed_loop_per_environment() -> None:

@@ -61,7 +61,18 @@ def test_calm_sea_is_still_water_bit_for_bit() -> None:
 def test_bad_inputs_name_their_field() -> None:
     params = Remus100Params()
     calm = build_sea(sea_preset("calm"), 45.0, None)
-    with pytest.raises(ConfigError, match="n_sub"):
-        step_in_sea(params, calm, _state(2), _commands(2), n_sub=0)
+    for bad in (0, 1.5, None, float("nan"), True):
+        with pytest.raises(ConfigError, match="n_sub"):
+            step_in_sea(params, calm, _state(2), _commands(2), n_sub=bad)
     with pytest.raises(ConfigError, match="u_control"):
         step_in_sea(params, calm, _state(2), np.zeros((3, 3)))
+
+
+def test_one_command_row_is_every_vehicles_command() -> None:
+    params = Remus100Params()
+    sea = build_sea(sea_preset("es"), 45.0, np.random.default_rng(0))
+    st = _state(3)
+    row = np.array([0.05, -0.02, 1100.0])
+    a = step_in_sea(params, sea, st, row, n_sub=10)
+    b = step_in_sea(params, sea, st, np.tile(row, (3, 1)), n_sub=10)
+    assert np.array_equal(a.eta, b.eta)

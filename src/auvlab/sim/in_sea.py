@@ -60,8 +60,9 @@ def _batch_serial(p, sea, eta, nu, ua, uc, t0, dt, n_sub, method):  # type: igno
 
 def _inputs(params: Remus100Params, state: VehicleState, u_control: ArrayLike, n_sub: int
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    if int(n_sub) != n_sub or n_sub < 1:
-        raise ConfigError("n_sub", f"must be an integer >= 1, got {n_sub}")
+    if isinstance(n_sub, bool) or not isinstance(n_sub, int | float | np.integer) \
+            or not n_sub >= 1 or int(n_sub) != n_sub:
+        raise ConfigError("n_sub", f"must be an integer >= 1, got {n_sub!r}")
     b = state.batch
     uc = as_batch(u_control, b, 3, "u_control")
     return (np.array(state.eta, dtype=np.float64, order="C"),
