@@ -92,6 +92,15 @@ def record(case: str, *, batch: int, backend: str, vehicle_substeps_per_s: float
             "vehicle_substeps_per_s": float(vehicle_substeps_per_s), **extra}
 
 
+def _threads(batch: int, backend: str = "numba") -> int:
+    """Threads a batch runs on: numba's pool from :data:`SERIAL_BELOW` vehicles on, else one."""
+    import numba
+
+    from auvlab.sim.vehicle.remus100 import SERIAL_BELOW
+
+    return numba.get_num_threads() if backend == "numba" and batch >= SERIAL_BELOW else 1
+
+
 def best_rate(fn: Callable[[], object], work_per_call: float, s: BenchSettings) -> float:
     """Best throughput of ``fn`` in work units per second over ``s.repeats`` windows."""
     return best_rates({"fn": fn}, work_per_call, s)["fn"]
@@ -152,9 +161,7 @@ def _dynamics(s: BenchSettings) -> list[dict[str, Any]]:
 
     ``n_sub = 20`` sub-steps of 0.05 s per call: one 1 s RL step of the paper per call.
     """
-    import numba
-
-    from auvlab.sim.vehicle.remus100 import SERIAL_BELOW, Remus100Params, VehicleConfig, step
+    from auvlab.sim.vehicle.remus100 import Remus100Params, VehicleConfig, step
 
     out = []
     n_sub = 20
@@ -167,8 +174,7 @@ def _dynamics(s: BenchSettings) -> list[dict[str, Any]]:
                 state, uc, vw = _dynamics_inputs(batch)
                 rate = best_rate(lambda pa=params, st=state, u=uc, w=vw, b=backend: step(
                     pa, st, u, w, n_sub=n_sub, backend=b), batch * n_sub, s)
-                threads = (numba.get_num_threads() if backend == "numba"
-                           and batch >= SERIAL_BELOW else 1)
+                threads = _threads(batch, backend)
                 out.append(record("dynamics" if integrator == "euler" else "dynamics_rk4",
                                   batch=batch, backend=backend, vehicle_substeps_per_s=rate,
                                   n_sub=n_sub, threads=threads, integrator=integrator))
@@ -252,10 +258,8 @@ def _vehicle_in_sea(s: BenchSettings) -> list[dict[str, Any]]:
     vehicle and sub-step. Next to the ``dynamics`` case (still water, same kernel otherwise) the
     difference is the wave sum; the ``closed_loop`` case adds the ADCP and the control law.
     """
-    import numba
-
     from auvlab.sim.in_sea import step_in_sea
-    from auvlab.sim.vehicle.remus100 import SERIAL_BELOW, Remus100Params
+    from auvlab.sim.vehicle.remus100 import Remus100Params
 
     params, sea, n_sub = Remus100Params(), _es_sea(), 20
     out = []
@@ -263,7 +267,7 @@ def _vehicle_in_sea(s: BenchSettings) -> list[dict[str, Any]]:
         state, uc, _ = _dynamics_inputs(batch)
         rate = best_rate(lambda st=state, u=uc: step_in_sea(params, sea, st, u, 0.0, n_sub),
                          batch * n_sub, s)
-        threads = numba.get_num_threads() if batch >= SERIAL_BELOW else 1
+        threads = _threads(batch)
         out.append(record("vehicle_in_sea", batch=batch, backend="numba", waves=True,
                           vehicle_substeps_per_s=rate, n_sub=n_sub, threads=threads,
                           integrator=params.config.integrator))
@@ -278,12 +282,10 @@ def _closed_loop(s: BenchSettings) -> list[dict[str, Any]]:
     batch). ``waves=False`` uses the calm sea, so the difference to the ``dynamics`` case is the
     controller's cost; ``waves=True`` is the full sub-step under ES.
     """
-    import numba
-
     from auvlab.control import make_controller, pack_reference
     from auvlab.control.closed_loop import run_closed_loop
     from auvlab.sim.sea.states import build_sea, sea_preset
-    from auvlab.sim.vehicle.remus100 import SERIAL_BELOW, Remus100Params
+    from auvlab.sim.vehicle.remus100 import Remus100Params
 
     params = Remus100Params()
     n_sub = 20
@@ -299,7 +301,7 @@ def _closed_loop(s: BenchSettings) -> list[dict[str, Any]]:
                 ref = pack_reference(batch, 1200.0, theta=0.05, psi_dot=0.02)
                 rate = best_rate(lambda c=ctrl, st=state, r=ref, se=sea: run_closed_loop(
                     c, params, se, st, r, 0.0, n_sub), batch * n_sub, s)
-                threads = numba.get_num_threads() if batch >= SERIAL_BELOW else 1
+                threads = _threads(batch)
                 out.append(record(f"closed_loop_{controller}", batch=batch, backend="numba",
                                   waves=waves, vehicle_substeps_per_s=rate, n_sub=n_sub,
                                   threads=threads, integrator=params.config.integrator))

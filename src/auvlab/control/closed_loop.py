@@ -31,7 +31,13 @@ from auvlab.sim.sea.kernels import water_velocity_point
 from auvlab.sim.sea.states import Sea
 from auvlab.sim.vehicle.kernels import substep
 from auvlab.sim.vehicle.params import Remus100Params
-from auvlab.sim.vehicle.remus100 import SERIAL_BELOW, VehicleState, integrator_code, step_numpy
+from auvlab.sim.vehicle.remus100 import (
+    SERIAL_BELOW,
+    VehicleState,
+    check_n_sub,
+    integrator_code,
+    step_numpy,
+)
 
 __all__ = ["ClosedLoopLog", "closed_loop_kernels", "run_closed_loop",
            "run_closed_loop_reference", "draw_adcp_noise"]
@@ -130,8 +136,7 @@ def draw_adcp_noise(rng: np.random.Generator | None, batch: int, n_sub: int,
 
 
 def _prepare(controller, params, state, ref, n_sub, noise):  # type: ignore[no-untyped-def]
-    if int(n_sub) != n_sub or n_sub < 1:
-        raise ConfigError("n_sub", f"must be an integer >= 1, got {n_sub}")
+    check_n_sub(n_sub)
     b = state.batch
     ref = np.ascontiguousarray(ref, dtype=np.float64)
     if ref.ndim == 2:

@@ -18,7 +18,6 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike
 
-from auvlab.errors import ConfigError
 from auvlab.sim.sea.kernels import water_velocity_point
 from auvlab.sim.sea.states import Sea
 from auvlab.sim.vehicle.kernels import substep
@@ -27,6 +26,7 @@ from auvlab.sim.vehicle.remus100 import (
     SERIAL_BELOW,
     VehicleState,
     as_batch,
+    check_n_sub,
     integrator_code,
     step_numpy,
 )
@@ -60,9 +60,7 @@ def _batch_serial(p, sea, eta, nu, ua, uc, t0, dt, n_sub, method):  # type: igno
 
 def _inputs(params: Remus100Params, state: VehicleState, u_control: ArrayLike, n_sub: int
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    if isinstance(n_sub, bool) or not isinstance(n_sub, int | float | np.integer) \
-            or not n_sub >= 1 or int(n_sub) != n_sub:
-        raise ConfigError("n_sub", f"must be an integer >= 1, got {n_sub!r}")
+    check_n_sub(n_sub)
     b = state.batch
     uc = as_batch(u_control, b, 3, "u_control")
     return (np.array(state.eta, dtype=np.float64, order="C"),

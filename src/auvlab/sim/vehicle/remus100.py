@@ -66,6 +66,7 @@ __all__ = [
     "step_numpy",
     "step_numba",
     "as_batch",
+    "check_n_sub",
     "integrator_code",
     "BACKENDS",
     "SERIAL_BELOW",
@@ -345,6 +346,14 @@ _NUMPY_METHODS = {"euler": _euler_numpy, "rk4": _rk4_numpy}
 _KERNEL_METHODS = {"euler": kernels.EULER, "rk4": kernels.RK4}
 
 
+def check_n_sub(n_sub: object) -> int:
+    """``n_sub`` as an int, or a ConfigError naming it (not a whole number >= 1, or a bool)."""
+    if isinstance(n_sub, bool) or not isinstance(n_sub, int | float | np.integer) \
+            or not n_sub >= 1 or int(n_sub) != n_sub:
+        raise ConfigError("n_sub", f"must be an integer >= 1, got {n_sub!r}")
+    return int(n_sub)
+
+
 def integrator_code(params: Remus100Params) -> int:
     """The kernels' ``method`` argument for ``params.config.integrator`` (0 Euler, 1 RK4)."""
     return _KERNEL_METHODS[params.config.integrator]
@@ -403,8 +412,7 @@ def step(params: Remus100Params, state: VehicleState, u_control: ArrayLike,
         fn = BACKENDS[backend]
     except KeyError:
         raise ConfigError("backend", f"unknown {backend!r}; known: {', '.join(BACKENDS)}") from None
-    if int(n_sub) != n_sub or n_sub < 1:
-        raise ConfigError("n_sub", f"must be an integer >= 1, got {n_sub}")
+    n_sub = check_n_sub(n_sub)
     h = params.config.dt if dt is None else float(dt)
     if not h > 0.0:
         raise ConfigError("dt", f"must be > 0, got {dt}")
