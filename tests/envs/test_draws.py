@@ -70,3 +70,99 @@ def test_a_zero_uniform_is_rejected_as_numpy_does() -> None:
     cb = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_void_p)(lambda _state: next(seq))
     k = _poisson(ctypes.cast(cb, ctypes.c_void_p).value, 0, 20.0)
     assert k >= 0
+
+
+# --------------------------------------------------------------------------- threaded rows
+def test_poisson_threaded_rows_bit_identical() -> None:
+    """From PARALLEL_ROWS rows on the rows run on numba's threads: still NumPy's numbers."""
+    from auvlab.envs.draws import PARALLEL_ROWS
+
+    n = 2 * PARALLEL_ROWS
+    ours, ref = _pair(n)
+    lam = np.random.default_rng(1).uniform(0.0, 30.0, (n, 6))
+    active = np.ones(n, dtype=bool)
+    active[5] = False
+    for _ in range(50):
+        got = poisson_rows(ours, lam, active)
+        want = np.zeros_like(got)
+        for e in np.flatnonzero(active):
+            want[e] = ref[e].poisson(lam[e])
+        np.testing.assert_array_equal(got, want)
+    assert all(a.random() == b.random() for a, b in zip(ours, ref, strict=True))
+
+
+def test_shared_generator_draws_in_row_order() -> None:
+    """Rows that share one generator must not race: they draw one after another, in row order,
+    exactly as the per-row NumPy loop does."""
+    from auvlab.envs.draws import PARALLEL_ROWS, standard_normal_rows
+
+    n = 2 * PARALLEL_ROWS
+    g, h = np.random.default_rng(5), np.random.default_rng(5)
+    lam = np.full((n, 3), 4.0)
+    got = poisson_rows([g] * n, lam, np.ones(n, dtype=bool))
+    np.testing.assert_array_equal(got, np.stack([h.poisson(row) for row in lam]))
+    out = np.zeros((n, 4))
+    standard_normal_rows([g] * n, out, np.ones(n, dtype=bool))
+    np.testing.assert_array_equal(out, h.standard_normal((n, 4)))
+
+
+# --------------------------------------------------------------------------- standard normals
+@pytest.mark.parametrize("n", [3, 64])  # one thread and the threaded kernel
+def test_standard_normal_rows_bit_identical(n: int) -> None:
+    from auvlab.envs.draws import standard_normal_rows
+
+    ours, ref = _pair(n)
+    active = np.ones(n, dtype=bool)
+    active[1] = False
+    for m in (1, 7, 120):
+        for _ in range(20):
+            got = np.full((n, m), -7.0)
+            standard_normal_rows(ours, got, active)
+            want = np.full((n, m), -7.0)
+            for e in np.flatnonzero(active):
+                ref[e].standard_normal(out=want[e])
+            np.testing.assert_array_equal(got, want)  # inactive rows untouched
+    assert all(a.random() == b.random() for a, b in zip(ours, ref, strict=True))
+
+
+def test_standard_normal_rows_other_bit_generators_and_views() -> None:
+    from auvlab.envs.draws import standard_normal_rows
+
+    def gens() -> list[np.random.Generator]:
+        return [np.random.Generator(np.random.SFC64(3)), np.random.Generator(np.random.MT19937(4)),
+                np.random.Generator(np.random.Philox(5))]
+
+    ours, ref = gens(), gens()
+    noise = np.zeros((6, 5, 3))  # 3 envs x 2 AUVs, as the environments lay it out
+    standard_normal_rows(ours, noise.reshape(3, -1), np.ones(3, dtype=bool))
+    want = np.zeros((6, 5, 3))
+    for e, g in enumerate(ref):
+        g.standard_normal(out=want[2 * e:2 * e + 2])
+    np.testing.assert_array_equal(noise, want)
+
+
+def test_standard_normal_rows_fallback_and_errors(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without NumPy's exported fill function the per-row loop gives the same numbers; a wrong
+    shape or dtype names the problem."""
+    import auvlab.envs.draws as draws
+
+    ours, ref = _pair(4)
+    fast = np.zeros((4, 9))
+    draws.standard_normal_rows(ours, fast, np.ones(4, dtype=bool))
+    monkeypatch.setattr(draws, "_NORMAL_FILL", 0)
+    slow = np.zeros((4, 9))
+    draws.standard_normal_rows(ref, slow, np.ones(4, dtype=bool))
+    np.testing.assert_array_equal(fast, slow)
+    with pytest.raises(ValueError, match="C-contiguous float64"):
+        draws.standard_normal_rows(ours, np.zeros((4, 9), dtype=np.float32), np.ones(4, bool))
+    with pytest.raises(ValueError, match="row axis"):
+        draws.standard_normal_rows(ours, np.zeros((3, 9)), np.ones(3, dtype=bool))
+
+
+def test_numpy_fill_function_is_used() -> None:
+    """NumPy's wheels export random_standard_normal_fill (1.26 to 2.4 at least), so the compiled
+    path is the one that runs; should a build stop exporting it, this fails rather than letting
+    the environments slow down unnoticed."""
+    from auvlab.envs.draws import NORMAL_FILL_COMPILED
+
+    assert NORMAL_FILL_COMPILED

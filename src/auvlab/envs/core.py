@@ -44,7 +44,7 @@ from auvlab.config import validate
 from auvlab.control import base as cb
 from auvlab.control.registry import make_controller
 from auvlab.envs.config import EnvOptions
-from auvlab.envs.draws import poisson_rows
+from auvlab.envs.draws import poisson_rows, standard_normal_rows
 from auvlab.envs.kernels import (
     assemble_observation,
     env_kernels,
@@ -408,8 +408,7 @@ class BatchedCore:
         if not adcp.noiseless and not self.kinematic:
             # drawn in place and scaled once: Generator.normal(0, s) is 0 + s * standard_normal
             # element by element (NumPy's random_normal), so the numbers are the same
-            for e in np.flatnonzero(active):
-                self.rngs[e].standard_normal(out=noise[e * N:(e + 1) * N])
+            standard_normal_rows(self.rngs, noise.reshape(self.n_envs, -1), active)
             noise *= adcp.noise_std
         t0 = self.time_s.copy()
         if self.kinematic:
@@ -573,8 +572,7 @@ class BatchedCore:
         total = sum(need.values())
         z = np.zeros((R, total))
         if total:
-            for i, e in enumerate(rows):
-                self.rngs[e].standard_normal(out=z[i])
+            standard_normal_rows([self.rngs[e] for e in rows], z, np.ones(R, dtype=bool))
         cut, off = {}, 0
         for k, n in need.items():
             cut[k] = z[:, off:off + n]

@@ -1,4 +1,4 @@
-"""NumPy-exact Poisson draws for many environments' generators in one compiled call.
+"""NumPy-exact Poisson and standard-normal draws for many environments' generators in one call.
 
 A batch of environments must draw exactly what each environment would draw alone (every env
 owns a :class:`numpy.random.Generator`), so arrivals used to be one ``Generator.poisson`` call
@@ -16,7 +16,18 @@ with NumPy's constants and its Stirling-series ``random_loggam``. Same uniforms,
 states afterwards are bit-identical to NumPy's (tests/envs/test_draws.py). Invalid ``lam``
 (negative, NaN, beyond NumPy's limit) goes to NumPy itself, for its error message.
 
-Unlike ``Generator.poisson`` this does not take the bit generators' locks: it must not run
+:func:`standard_normal_rows` is the sensor-noise counterpart: row ``e`` gets what
+``gens[e].standard_normal(out=row)`` would give. It does not port NumPy's ziggurat; it calls
+NumPy's own ``random_standard_normal_fill`` (the C function ``Generator.standard_normal`` runs,
+part of NumPy's documented C API for random, ``numpy/random/c_distributions.pxd``) through its
+address in ``numpy.random._generator``, so the numbers are NumPy's by construction. One
+``Generator.standard_normal`` call costs ~4 us of argument checking, and a 256-environment step
+made two such calls per environment. Should a NumPy build not export the symbol, the draws fall
+back to that per-environment loop (same numbers, slower; :data:`NORMAL_FILL_COMPILED` says which).
+
+From :data:`PARALLEL_ROWS` active rows on, both run the rows on numba's threads: every row has
+its own generator, so the threads never share a state and the draws do not depend on the thread
+count. Unlike ``Generator.poisson`` neither takes the bit generators' locks: they must not run
 while another thread draws from the same generators (each environment is single-threaded).
 """
 
@@ -24,14 +35,19 @@ from __future__ import annotations
 
 import ctypes
 import math
+from typing import Any
 
 import numpy as np
 from llvmlite import ir
-from numba import njit, types
+from numba import njit, prange, types
 from numba.extending import intrinsic
 from numpy.typing import NDArray
 
-__all__ = ["poisson_rows"]
+__all__ = ["NORMAL_FILL_COMPILED", "PARALLEL_ROWS", "poisson_rows", "standard_normal_rows"]
+
+#: Active rows from which the draws run on numba's threads (below, one thread: a parallel
+#: launch costs more than a few rows of draws).
+PARALLEL_ROWS = 32
 
 #: NumPy's switch from the multiplication method to PTRS.
 _MULT_MAX = 10.0
@@ -117,11 +133,34 @@ def _poisson(fn: int, st: int, lam: float) -> int:
 
 
 @njit(cache=True, error_model="numpy")
-def _poisson_rows(fns, states, lam, active, out):  # type: ignore[no-untyped-def]
+def _poisson_row(fns, states, lam, out, e):  # type: ignore[no-untyped-def]
+    for i in range(lam.shape[1]):
+        out[e, i] = _poisson(fns[e], states[e], lam[e, i])
+
+
+# two functions, not one compiled twice: numba's disk cache does not key on parallel=True
+# (see auvlab.envs.kernels._sonar_parallel)
+@njit(cache=True, error_model="numpy")
+def _poisson_rows_serial(fns, states, lam, active, out):  # type: ignore[no-untyped-def]
     for e in range(lam.shape[0]):
         if active[e]:
-            for i in range(lam.shape[1]):
-                out[e, i] = _poisson(fns[e], states[e], lam[e, i])
+            _poisson_row(fns, states, lam, out, e)
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def _poisson_rows_parallel(fns, states, lam, active, out):  # type: ignore[no-untyped-def]
+    for e in prange(lam.shape[0]):
+        if active[e]:
+            _poisson_row(fns, states, lam, out, e)
+
+
+def _pick(serial: Any, parallel: Any, states: NDArray[np.int64]) -> Any:
+    """The threaded kernel for :data:`PARALLEL_ROWS` or more rows with distinct generator states
+    (two rows sharing a generator must draw one after the other, in row order, as NumPy's loop
+    would), else the one-thread kernel."""
+    if states.size >= PARALLEL_ROWS and np.unique(states).size == states.size:
+        return parallel
+    return serial
 
 
 #: NumPy's own bit generators have one static ``next_double`` per kind, so its address is cached
@@ -178,5 +217,88 @@ def poisson_rows(gens: list[np.random.Generator], lam: NDArray[np.float64],
         states[e] = bg.ctypes.state_address  # NumPy caches the ctypes view per bit generator
     flat = np.ascontiguousarray(lam.reshape(lam.shape[0], -1))
     res = out.reshape(flat.shape)
-    _poisson_rows(fns, states, flat, active, res)
+    _pick(_poisson_rows_serial, _poisson_rows_parallel, states[rows])(
+        fns, states, flat, active, res)
     return out
+
+
+# -------------------------------------------------------------------------------------------
+# standard normals: NumPy's own fill function, called per row
+# -------------------------------------------------------------------------------------------
+def _normal_fill_address() -> int:
+    """Address of NumPy's ``void random_standard_normal_fill(bitgen_t *, npy_intp, double *)``,
+    or 0 where this NumPy build does not export it."""
+    import numpy.random._generator as gen_module
+
+    try:
+        fn = ctypes.CDLL(gen_module.__file__).random_standard_normal_fill
+    except (OSError, AttributeError):
+        return 0
+    return int(ctypes.cast(fn, ctypes.c_void_p).value or 0)
+
+
+_NORMAL_FILL = _normal_fill_address()
+#: Whether :func:`standard_normal_rows` calls NumPy's fill function from compiled code (else it
+#: loops over ``Generator.standard_normal``; the numbers are the same either way).
+NORMAL_FILL_COMPILED = bool(_NORMAL_FILL)
+
+
+@intrinsic
+def _fill_normal(typingctx, fn, bitgen, n, ptr):  # type: ignore[no-untyped-def]
+    """Call ``fn(bitgen, n, ptr)``, NumPy's ``random_standard_normal_fill``, all given as
+    addresses (the bitgen_t of a bit generator, a float64 buffer of ``n`` values)."""
+    sig = types.void(types.int64, types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        voidp = ir.IntType(8).as_pointer()
+        dblp = ir.DoubleType().as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [voidp, ir.IntType(64), dblp])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(f, [builder.inttoptr(args[1], voidp), args[2],
+                         builder.inttoptr(args[3], dblp)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def _normal_rows_serial(fn, bitgens, base, row_bytes, n, active):  # type: ignore[no-untyped-def]
+    for e in range(bitgens.shape[0]):
+        if active[e]:
+            _fill_normal(fn, bitgens[e], n, base + e * row_bytes)
+
+
+@njit(cache=True, parallel=True)
+def _normal_rows_parallel(fn, bitgens, base, row_bytes, n, active):  # type: ignore[no-untyped-def]
+    for e in prange(bitgens.shape[0]):
+        if active[e]:
+            _fill_normal(fn, bitgens[e], n, base + e * row_bytes)
+
+
+def standard_normal_rows(gens: list[np.random.Generator], out: NDArray[np.float64],
+                         active: NDArray[np.bool_]) -> None:
+    """Fill row ``e`` of ``out`` as ``gens[e].standard_normal(out=out[e])`` for active rows.
+
+    Args:
+        gens: one generator per row (each is advanced exactly as NumPy's draw would).
+        out: (n_rows, m) C-contiguous float64, written in place (inactive rows untouched).
+        active: (n_rows,) rows that draw.
+    """
+    active = np.asarray(active, dtype=np.bool_)
+    if (out.ndim != 2 or out.dtype != np.float64 or not out.flags.c_contiguous
+            or active.shape != (out.shape[0],) or len(gens) != out.shape[0]):
+        raise ValueError(f"standard_normal_rows: {len(gens)} generators, active {active.shape} "
+                         f"and out {out.shape} ({out.dtype}, C-contiguous float64 expected) "
+                         "must agree on the row axis")
+    rows = np.flatnonzero(active)
+    if not rows.size or not out.shape[1]:
+        return
+    if not _NORMAL_FILL:
+        for e in rows:
+            gens[e].standard_normal(out=out[e])
+        return
+    bitgens = np.zeros(len(gens), dtype=np.int64)
+    for e in rows:
+        bitgens[e] = gens[e].bit_generator.ctypes.bit_generator.value
+    kern = _pick(_normal_rows_serial, _normal_rows_parallel, bitgens[rows])
+    kern(_NORMAL_FILL, bitgens, out.ctypes.data, out.strides[0], out.shape[1], active)
