@@ -245,6 +245,42 @@ def test_collision_culprits_are_both_auvs_of_the_pair() -> None:
     pos[0, 1, -1, 0] = 53.0  # ... except at the last sub-step: 3 m from AUV 0
     pos[0, 2, :, 1] += 60.0
     alt = np.full((1, 3, k), 15.0)
-    term, reasons, culprits = core._limits(pos, alt, np.zeros((1, 3), dtype=bool))
+    from auvlab.tasks.metrics import auv_contact
+
+    contact = auv_contact(pos, core.cfg.crash_distance_m)  # as BatchedCore.step computes it
+    term, reasons, culprits = core._limits(pos, alt, np.zeros((1, 3), dtype=bool), contact)
     assert term[0] and reasons["collision"][0] and not reasons["seabed"][0]
     np.testing.assert_array_equal(culprits, [[True, True, False]])
+
+
+def test_metrics_take_the_cores_contact_or_compute_it() -> None:
+    """update_metrics with the contact the core computed once equals computing it itself; a
+    different contact changes the collision count (so the argument is really used)."""
+    from auvlab.tasks import data_collection as dc
+    from auvlab.tasks import target_tracking as tt
+    from auvlab.tasks.metrics import auv_contact
+
+    rng = np.random.default_rng(0)
+    E, N, K = 4, 3, 5
+    pos = rng.uniform(0.0, 12.0, (E, N, K + 1, 3))  # close enough for some contacts
+    power = rng.uniform(50.0, 200.0, (E, N, K))
+    alt = rng.uniform(5.0, 30.0, (E, N, K))
+    for task, m0, extra in (
+        (dc, dc.init_metrics(E, N), {"events": dc.DataCollectionEvents(
+            np.zeros((E, N), bool), np.full((E, N), -1), np.zeros((E, N)), np.zeros((E, N)),
+            np.zeros((E, N), bool), np.zeros(E, dtype=np.int64), np.zeros((E, N), np.int64))}),
+        (tt, tt.init_metrics(E, N), {"target_pos": rng.uniform(0.0, 6.0, (E, 3))}),
+    ):
+        cfg = (dc.DataCollectionConfig(n_auvs=N) if task is dc
+               else tt.TargetTrackingConfig(n_auvs=N))
+        contact = auv_contact(pos[:, :, 1:], cfg.crash_distance_m)
+        assert contact.any() and not contact.all()
+
+        def run(c: np.ndarray | None, t=task, m=m0, kw=extra, cf=cfg):  # noqa: ANN001, ANN202
+            args = (cf, m, kw["events"]) if t is dc else (cf, m)
+            rest = {} if t is dc else {"target_pos": kw["target_pos"]}
+            return t.update_metrics(*args, **rest, power_w=power, altitude_m=alt,
+                                    positions=pos, contact=c).common.collisions
+
+        np.testing.assert_array_equal(run(contact), run(None))
+        assert not np.array_equal(run(~contact), run(None))

@@ -72,7 +72,7 @@ from auvlab.tasks import data_collection as dc
 from auvlab.tasks import observation as ob
 from auvlab.tasks import target_tracking as tt
 from auvlab.tasks.energy import drag_fit_power, shaft_power_from_torque
-from auvlab.tasks.rewards import pairwise_distances
+from auvlab.tasks.metrics import auv_contact
 from auvlab.viz.record import EpisodeRecord
 
 __all__ = ["StepResult", "BatchedCore", "DataCollectionCore", "TargetTrackingCore", "CORES"]
@@ -472,11 +472,13 @@ class BatchedCore:
         power = self._power(hovering)
         end = pos_sub[:, :, -1]
         seabed_end = altitude[..., -1] + end[..., 2]
+        # AUV-AUV contact at any sub-step, once: the collision limit and the metrics both use it
+        contact = auv_contact(pos_sub, self.cfg.crash_distance_m)
         # limits first: the task's reward charges the AUVs that end the episode (crash term)
-        terminated, reasons, culprits = self._limits(pos_sub, altitude, diverged)
+        terminated, reasons, culprits = self._limits(pos_sub, altitude, diverged, contact)
         rng = _RowGenerators(self.rngs, active)
         terms, reward, info = self._task_step(rng, start, end, seabed_end, power, altitude,
-                                              positions, culprits)
+                                              positions, culprits, contact)
         self.time_s += self.rl_dt
         self.steps += 1
         self.usv_xy = usv_step(self.usv_xy, end, self.rl_dt, self.sensors.usv.max_speed)
@@ -509,7 +511,8 @@ class BatchedCore:
         self.log_speed[bad] = 0.0
         self.log_alt[bad] = (self.seabed(self.eta[bad, :2]) - self.eta[bad, 2])[:, None]
 
-    def _limits(self, pos_sub: F64, altitude: F64, diverged: NDArray[np.bool_]
+    def _limits(self, pos_sub: F64, altitude: F64, diverged: NDArray[np.bool_],
+                contact: NDArray[np.bool_]
                 ) -> tuple[NDArray[np.bool_], dict[str, NDArray[np.bool_]], NDArray[np.bool_]]:
         """Termination per environment, its reasons, and the AUVs that caused it.
 
@@ -517,6 +520,8 @@ class BatchedCore:
             pos_sub: (n_envs, n_auvs, K, 3) sub-step positions [m].
             altitude: (n_envs, n_auvs, K) sub-step altitudes [m].
             diverged: (n_envs, n_auvs) AUVs whose state became non-finite.
+            contact: (n_envs, n_auvs) AUVs within the crash distance of another at any sub-step
+                (:func:`~auvlab.tasks.metrics.auv_contact`).
 
         Returns:
             ``terminated`` (n_envs,); ``reasons``: name -> (n_envs,) bool; ``culprits``
@@ -528,7 +533,7 @@ class BatchedCore:
         if lim.seabed:
             per_auv["seabed"] = (altitude < lim.seabed_contact_m).any(axis=2)
         if lim.collision:
-            per_auv["collision"] = self._collided(pos_sub)
+            per_auv["collision"] = self._collided(pos_sub, contact)
         if lim.outside_m is not None:
             ax, ay = self._area()
             xy = pos_sub[..., :2]
@@ -544,13 +549,10 @@ class BatchedCore:
         reasons = {k: v.any(axis=1) for k, v in per_auv.items()}
         return culprits.any(axis=1), reasons, culprits
 
-    def _collided(self, pos_sub: F64) -> NDArray[np.bool_]:
-        """(n_envs, n_auvs) AUVs closer than the crash distance to another at any sub-step."""
-        if self.n_auvs < 2:
-            return np.zeros((self.n_envs, self.n_auvs), dtype=bool)
-        d = pairwise_distances(np.moveaxis(pos_sub, 2, 1))  # (E, K, N, N)
-        d = d + np.eye(self.n_auvs) * 1e9
-        return (d < self.cfg.crash_distance_m).any(axis=(1, 3))
+    def _collided(self, pos_sub: F64, contact: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        """(n_envs, n_auvs) AUVs that collided this step: the AUV-AUV ``contact`` (the target
+        tracking adds its obstacles)."""
+        return contact
 
     # ------------------------------------------------------------------ observation
     def _observe(self, rows: NDArray[np.int64], events: Any) -> NDArray[np.float32]:
@@ -699,10 +701,12 @@ class BatchedCore:
         raise NotImplementedError
 
     def _task_step(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
-                   altitude: F64, positions: F64, culprits: NDArray[np.bool_]
+                   altitude: F64, positions: F64, culprits: NDArray[np.bool_],
+                   contact: NDArray[np.bool_]
                    ) -> tuple[dict[str, F64], F64, dict[str, Any]]:  # pragma: no cover
         """Task step, reward terms and metrics; ``start``/``end`` (E, N, 3) positions at the
-        step's start and end, ``culprits`` (E, N) the AUVs that ended the episode."""
+        step's start and end, ``culprits`` (E, N) the AUVs that ended the episode, ``contact``
+        (E, N) the AUV-AUV contacts of the step (for the metrics)."""
         raise NotImplementedError
 
     def _task_obs(self, rows: NDArray[np.int64], eta: F64, events: Any) -> F64:  # pragma: no cover
@@ -873,8 +877,8 @@ class DataCollectionCore(BatchedCore):
         return nodes[np.arange(rows.size)[:, None], self.state.targets[rows]]
 
     def _task_step(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
-                   altitude: F64, positions: F64, culprits: NDArray[np.bool_]
-                   ) -> tuple[dict[str, F64], F64, dict[str, Any]]:
+                   altitude: F64, positions: F64, culprits: NDArray[np.bool_],
+                   contact: NDArray[np.bool_]) -> tuple[dict[str, F64], F64, dict[str, Any]]:
         cfg = self.cfg
         hovering_before = self.state.hovering
         state, events = dc.step(cfg, self.state, rng, end)
@@ -882,7 +886,8 @@ class DataCollectionCore(BatchedCore):
                                 start, culprits)
         reward = dc.reward(cfg, terms)
         self.metrics = dc.update_metrics(cfg, self.metrics, events, power_w=power,
-                                         altitude_m=altitude, positions=positions)
+                                         altitude_m=altitude, positions=positions,
+                                         contact=contact)
         if events.served.any():
             self.hold = np.where(events.served[..., None], end, self.hold)
         self.state = state
@@ -946,22 +951,23 @@ class TargetTrackingCore(BatchedCore):
     def _goal(self, rows: NDArray[np.int64]) -> F64:
         return self.target.position[rows][:, None, :]
 
-    def _collided(self, pos_sub: F64) -> NDArray[np.bool_]:
-        hit = super()._collided(pos_sub)
+    def _collided(self, pos_sub: F64, contact: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        hit = super()._collided(pos_sub, contact).copy()
         if self.obstacles.count:
             s = tt.obstacle_surface_distance(self.cfg, pos_sub[..., :2])  # (E, N, K, M)
             hit |= (s <= 0.0).any(axis=(2, 3))
         return hit
 
     def _task_step(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
-                   altitude: F64, positions: F64, culprits: NDArray[np.bool_]
-                   ) -> tuple[dict[str, F64], F64, dict[str, Any]]:
+                   altitude: F64, positions: F64, culprits: NDArray[np.bool_],
+                   contact: NDArray[np.bool_]) -> tuple[dict[str, F64], F64, dict[str, Any]]:
         cfg = self.cfg
         self.target = tt.step_target(cfg, self.target, rng, self.rl_dt)
         terms = tt.reward_terms(cfg, self.target.position, end, seabed_end, power.mean(axis=-1))
         reward = tt.reward(cfg, terms)
         self.metrics = tt.update_metrics(cfg, self.metrics, target_pos=self.target.position,
-                                         power_w=power, altitude_m=altitude, positions=positions)
+                                         power_w=power, altitude_m=altitude, positions=positions,
+                                         contact=contact)
         d = np.linalg.norm(end - self.target.position[:, None, :], axis=-1)
         info = {"target_distance_m": d, "target": self.target.position.copy()}
         return terms, reward, info

@@ -659,6 +659,7 @@ def update_metrics(
     power_w: ArrayLike,
     altitude_m: ArrayLike,
     positions: ArrayLike,
+    contact: ArrayLike | None = None,
 ) -> DataCollectionMetrics:
     """Add one RL step.
 
@@ -669,11 +670,14 @@ def update_metrics(
         power_w: (n_envs, n_auvs, K) power at each sub-step [W].
         altitude_m: (n_envs, n_auvs, K) altitude at each sub-step [m].
         positions: (n_envs, n_auvs, K + 1, 3) positions, the step's start first [m].
+        contact: (n_envs, n_auvs) :func:`~auvlab.tasks.metrics.auv_contact` of the K sub-step
+            positions with ``crash_distance_m``, if the caller has it already; None computes it.
 
     A collision is an AUV within ``crash_distance_m`` of another at any sub-step.
     """
     pos = np.asarray(positions, dtype=np.float64)
-    collided = auv_contact(pos[:, :, 1:], cfg.crash_distance_m)
+    collided = (auv_contact(pos[:, :, 1:], cfg.crash_distance_m) if contact is None
+                else np.asarray(contact, dtype=bool))
     dt = cfg.rl_step_s / np.asarray(power_w).shape[-1]
     return DataCollectionMetrics(
         common=update_common(

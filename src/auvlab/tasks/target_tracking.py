@@ -536,6 +536,7 @@ def update_metrics(
     power_w: ArrayLike,
     altitude_m: ArrayLike,
     positions: ArrayLike,
+    contact: ArrayLike | None = None,
 ) -> TrackingMetrics:
     """Add one RL step.
 
@@ -546,6 +547,8 @@ def update_metrics(
         power_w: (n_envs, n_auvs, K) power at each sub-step [W].
         altitude_m: (n_envs, n_auvs, K) altitude at each sub-step [m].
         positions: (n_envs, n_auvs, K + 1, 3) positions, the step's start first [m].
+        contact: (n_envs, n_auvs) :func:`~auvlab.tasks.metrics.auv_contact` of the K sub-step
+            positions with ``crash_distance_m``, if the caller has it already; None computes it.
 
     Tracking distance, range and connectivity are sampled at the end of the step and weighted by
     ``rl_step_s``. A collision is, at any sub-step, another AUV within ``crash_distance_m``, an
@@ -554,7 +557,8 @@ def update_metrics(
     pos = np.asarray(positions, dtype=np.float64)
     alt = np.asarray(altitude_m, dtype=np.float64)
     sub = pos[:, :, 1:]
-    collided = auv_contact(sub, cfg.crash_distance_m)
+    collided = (auv_contact(sub, cfg.crash_distance_m) if contact is None
+                else np.array(contact, dtype=bool))  # a copy: |= below
     if cfg.obstacles:
         collided |= (obstacle_surface_distance(cfg, sub[..., :2]) <= 0.0).any(axis=(-2, -1))
     collided |= (alt < cfg.terrain_contact_m).any(axis=-1)
