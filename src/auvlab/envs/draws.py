@@ -158,8 +158,10 @@ def _pick(serial: Any, parallel: Any, states: NDArray[np.int64]) -> Any:
     """The threaded kernel for :data:`PARALLEL_ROWS` or more rows with distinct generator states
     (two rows sharing a generator must draw one after the other, in row order, as NumPy's loop
     would), else the one-thread kernel."""
-    if states.size >= PARALLEL_ROWS and np.unique(states).size == states.size:
-        return parallel
+    if states.size >= PARALLEL_ROWS:
+        s = np.sort(states)  # (np.unique hashes: ~5x slower for a few hundred rows)
+        if (s[1:] != s[:-1]).all():
+            return parallel
     return serial
 
 
