@@ -29,6 +29,13 @@ def test_sonar_workload_counts_the_batch_of_vehicles() -> None:
     assert rec["baseline_median"] > 100 and rec["current_median"] > 100
 
 
+def test_env_kernel_workload_counts_vehicle_substeps() -> None:
+    """The VectorEnv's compiled sub-steps alone: 2 AUVs x n_envs x 20 sub-steps per call."""
+    rec = compare(SRC, "env-kernel", rounds=2, seconds=0.05, n_envs=4)
+    assert rec["unit"] == "vehicle_substeps_per_s" and rec["n_envs"] == 4
+    assert rec["baseline_median"] > 1e3 and rec["current_median"] > 1e3
+
+
 def _baseline(tmp_path: Path, init: str) -> Path:
     """A fake baseline checkout whose ``auvlab/__init__.py`` is ``init``."""
     pkg = tmp_path / "auvlab"

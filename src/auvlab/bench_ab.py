@@ -9,7 +9,9 @@ current / baseline with its quartiles: drift slower than a round cancels in each
 
 Workloads use only APIs that older checkouts have too (``sonar`` needs ``seabed_bounds``, from
 1245357 on): ``single-env`` (DataCollectionEnv, 2 AUVs, ES, random actions; RL steps/s),
-``vector-env`` (the batched VectorEnv; RL steps/s summed over ``n_envs``), ``closed-loop``
+``vector-env`` (the batched VectorEnv; RL steps/s summed over ``n_envs``), ``env-kernel`` (the
+compiled sub-steps of one RL step of that VectorEnv alone, ``BatchedCore._simulate``, from the
+same state every call; vehicle sub-steps/s), ``closed-loop``
 (``run_closed_loop``: 20 S-surface sub-steps of one vehicle in the ES sea per call; vehicle
 sub-steps/s) and ``sonar`` (``sonar_ranges`` of the 2 ``n_envs`` AUVs of a VectorEnv over the
 default seabed, after one call for 2 AUVs, as a single env makes before a VectorEnv in
@@ -32,8 +34,9 @@ from typing import IO, Any, NoReturn
 
 __all__ = ["WORKLOADS", "compare"]
 
-WORKLOADS = ("single-env", "vector-env", "closed-loop", "sonar")
+WORKLOADS = ("single-env", "vector-env", "env-kernel", "closed-loop", "sonar")
 _UNITS = {"single-env": "rl_steps_per_s", "vector-env": "rl_steps_per_s",
+          "env-kernel": "vehicle_substeps_per_s",
           "closed-loop": "vehicle_substeps_per_s", "sonar": "vehicles_per_s"}
 
 
@@ -106,7 +109,7 @@ def compare(baseline_src: Path, workload: str = "single-env", *, rounds: int = 2
     q1, _, q3 = statistics.quantiles(ratios, n=4)
     return {"workload": workload, "unit": _UNITS[workload], "baseline": str(baseline_src),
             "rounds": rounds, "seconds": seconds, "threads": threads,
-            "n_envs": n_envs if workload in ("vector-env", "sonar") else 1,
+            "n_envs": n_envs if workload in ("vector-env", "env-kernel", "sonar") else 1,
             "baseline_median": statistics.median(rates["baseline"]),
             "current_median": statistics.median(rates["current"]),
             "ratio_median": statistics.median(ratios), "ratio_q1": q1, "ratio_q3": q3}
@@ -201,6 +204,8 @@ def _workload(kind: str, n_envs: int) -> Callable[[], int]:
             return n_envs
 
         return vector
+    if kind == "env-kernel":
+        return _env_kernel_workload(rng, n_envs)
     if kind == "sonar":
         return _sonar_workload(rng, 2 * n_envs)
     from auvlab.control import make_controller, pack_reference
@@ -219,6 +224,27 @@ def _workload(kind: str, n_envs: int) -> Callable[[], int]:
         return 20
 
     return closed_loop
+
+
+def _env_kernel_workload(rng: Any, n_envs: int) -> Callable[[], int]:
+    import numpy as np
+
+    from auvlab.envs.vector import DataCollectionVectorEnv
+
+    core = DataCollectionVectorEnv(num_envs=n_envs, sea="es", n_auvs=2).core
+    core.reset(list(range(n_envs)), [np.random.default_rng(i) for i in range(n_envs)])
+    ref = core.references(rng.uniform(-1.0, 1.0, (n_envs, 2, 3)), core._hovering())
+    active = np.ones(n_envs, dtype=bool)
+    arrays = (core.eta, core.nu, core.ua, core.controller.state.data)
+    start = tuple(a.copy() for a in arrays)
+
+    def kernel() -> int:
+        for a, a0 in zip(arrays, start, strict=True):  # the same sub-steps every call
+            a[...] = a0
+        core._simulate(ref, active)
+        return 2 * n_envs * core.n_sub
+
+    return kernel
 
 
 def _sonar_workload(rng: Any, n: int) -> Callable[[], int]:

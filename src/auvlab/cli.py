@@ -103,10 +103,12 @@ def bench_env(
 def bench_ab(
     baseline: Annotated[Path, typer.Option(help="The baseline checkout's src folder")],
     workload: Annotated[
-        str, typer.Option(help="single-env, vector-env, closed-loop or sonar")] = "single-env",
+        str, typer.Option(help="single-env, vector-env, env-kernel, closed-loop or sonar")
+    ] = "single-env",
     rounds: Annotated[int, typer.Option(help="Alternations (each times both sides)")] = 20,
     seconds: Annotated[float, typer.Option(help="Length of one side's turn [s]")] = 0.5,
-    n_envs: Annotated[int, typer.Option(help="Environments of vector-env and sonar")] = 256,
+    n_envs: Annotated[int, typer.Option(
+        help="Environments of vector-env, env-kernel and sonar")] = 256,
     threads: Annotated[int, typer.Option(help="NUMBA_NUM_THREADS of both sides")] = 1,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list of records.")] = False,
 ) -> None:

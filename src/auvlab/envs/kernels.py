@@ -6,7 +6,7 @@ environment's own sea (row ``b // n_auvs`` of a stacked ``(n_envs, L)`` packed-s
 row from :func:`auvlab.sim.sea.kernels.pack_sea` with the same number of components) at that
 environment's own clock ``t0[env]``. Per sub-step and vehicle: water velocity at the vehicle
 (:func:`~auvlab.sim.sea.kernels.water_velocity_point`), plus the pre-drawn ADCP noise, into the
-controller's law, then one vehicle sub-step (:func:`~auvlab.sim.vehicle.kernels.substep`). The
+controller's law, then one vehicle sub-step (:func:`~auvlab.sim.vehicle.kernels.substep_trig`). The
 law is bound in, as in ``closed_loop``. :func:`ideal_env_substeps`
 is the same loop for the kinematic Ideal mode (:func:`auvlab.control.ideal.ideal_substep`).
 Both log the state after every sub-step (what the metrics need: positions, altitude, power).
@@ -36,7 +36,7 @@ from numba import njit, prange
 
 from auvlab.control.ideal import ideal_substep
 from auvlab.sim.sea.kernels import water_velocity_point
-from auvlab.sim.vehicle.kernels import substep
+from auvlab.sim.vehicle.kernels import substep_trig
 
 __all__ = [
     "env_kernels",
@@ -49,11 +49,9 @@ __all__ = [
 
 
 @njit(cache=True, inline="always")
-def _speed_through_water(e, v, vw):  # type: ignore[no-untyped-def]
-    """‖ν_r[0:3]‖ = ‖ν[0:3] − R(Θ)ᵀ v_w‖ [m/s] (Fossen 2021 Eq. 10.1 with Eq. 2.18)."""
-    cph, sph = math.cos(e[3]), math.sin(e[3])
-    cth, sth = math.cos(e[4]), math.sin(e[4])
-    cps, sps = math.cos(e[5]), math.sin(e[5])
+def _speed_through_water(cph, sph, cth, sth, cps, sps, v, vw):  # type: ignore[no-untyped-def]
+    """‖ν_r[0:3]‖ = ‖ν[0:3] − R(Θ)ᵀ v_w‖ [m/s] (Fossen 2021 Eq. 10.1 with Eq. 2.18), given
+    cos/sin of the attitude (phi, theta, psi)."""
     uc = cps * cth * vw[0] + sps * cth * vw[1] - sth * vw[2]
     vc = ((-sps * cph + cps * sth * sph) * vw[0] + (cps * cph + sph * sth * sps) * vw[1]
           + cth * sph * vw[2])
@@ -69,6 +67,12 @@ def _speed_through_water(e, v, vw):  # type: ignore[no-untyped-def]
 @njit(inline="always")
 def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
                  le, ln, la, lv, vw, vm, uc, depth, grid, ls, lh):
+    # libm cos/sin of the attitude, computed once per sub-step: after a sub-step they serve its
+    # speed log and the next sub-step's dynamics (the law between them does not move the
+    # vehicle), where each needed its own six before
+    c1, s1 = math.cos(e[3]), math.sin(e[3])
+    c2, s2 = math.cos(e[4]), math.sin(e[4])
+    c3, s3 = math.cos(e[5]), math.sin(e[5])
     for k in range(n_sub):
         t = t0 + k * dt
         vn, ve, vd = water_velocity_point(sea, e[0], e[1], e[2], t)
@@ -77,14 +81,17 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
         vm[1] = ve + noise_b[k, 1]
         vm[2] = vd + noise_b[k, 2]
         law(cp, c, e, v, a, r, vm, dt, uc)
-        substep(p, e, v, a, uc, vw, dt, method)
+        substep_trig(p, e, v, a, uc, vw, dt, method, c1, s1, c2, s2, c3, s3)
+        c1, s1 = math.cos(e[3]), math.sin(e[3])
+        c2, s2 = math.cos(e[4]), math.sin(e[4])
+        c3, s3 = math.cos(e[5]), math.sin(e[5])
         for i in range(6):
             le[k, i] = e[i]
             ln[k, i] = v[i]
         for i in range(3):
             la[k, i] = a[i]
             lv[k, i] = vw[i]
-        ls[k] = _speed_through_water(e, v, vw)
+        ls[k] = _speed_through_water(c1, s1, c2, s2, c3, s3, v, vw)
         lh[k] = bilinear_depth(depth, grid[0], grid[1], grid[2], grid[3], e[0], e[1]) - e[2]
 
 

@@ -25,8 +25,8 @@ from numba import njit, prange
 
 from auvlab.sim.vehicle.params import PACKED_INDEX as _I
 
-__all__ = ["rates", "kinematics", "surface_fraction", "substep", "step_batch", "step_batch_serial",
-           "EULER", "RK4"]
+__all__ = ["rates", "kinematics", "surface_fraction", "substep", "substep_trig", "step_batch",
+           "step_batch_serial", "EULER", "RK4"]
 
 #: ``method`` codes of :func:`substep` and :func:`step_batch`.
 EULER = 0
@@ -320,14 +320,22 @@ def substep(p: np.ndarray, eta: np.ndarray, nu: np.ndarray, ua: np.ndarray, uc: 
         method: :data:`EULER` (0, PVS's order: Euler on nu and the actuators, then eta with the
             new nu) or :data:`RK4` (1, classical Runge-Kutta on the full state).
     """
+    # one sin/cos per angle and stage, shared by the dynamics and the kinematics
+    substep_trig(p, eta, nu, ua, uc, vw, dt, method, math.cos(eta[3]), math.sin(eta[3]),
+                 math.cos(eta[4]), math.sin(eta[4]), math.cos(eta[5]), math.sin(eta[5]))
+
+
+@njit(cache=True)
+def substep_trig(p: np.ndarray, eta: np.ndarray, nu: np.ndarray, ua: np.ndarray,
+                 uc: np.ndarray, vw: np.ndarray, dt: float, method: int, c1: float, s1: float,
+                 c2: float, s2: float, c3: float, s3: float) -> None:
+    """:func:`substep` given ``cos``/``sin`` (libm's ``math.cos``/``math.sin``) of the attitude
+    ``eta[3:6]`` = (phi, theta, psi), for a caller that has them already: same bits.
+    """
     x0, y0, z0, ph0, th0, ps0 = eta[0], eta[1], eta[2], eta[3], eta[4], eta[5]
     u0, v0, w0, p0, q0, r0 = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
     cr, cs, cn = uc[0], uc[1], uc[2]
     vn, ve, vd = vw[0], vw[1], vw[2]
-    # one sin/cos per angle and stage, shared by the dynamics and the kinematics
-    c1, s1 = math.cos(ph0), math.sin(ph0)
-    c2, s2 = math.cos(th0), math.sin(th0)
-    c3, s3 = math.cos(ps0), math.sin(ps0)
     k = _rates_t(p, z0, c1, s1, c2, s2, c3, s3, u0, v0, w0, p0, q0, r0, ua[0], ua[1], ua[2],
                  cr, cs, cn, vn, ve, vd)
     if method == 0:
