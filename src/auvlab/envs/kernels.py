@@ -241,7 +241,15 @@ _CLEAR_MARGIN = 1e-9  # [m]
 @njit(cache=True)
 def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step,  # type: ignore[no-untyped-def]
                    d_min, slope, out):
-    """Every beam of vehicle ``b`` (the body of both batch sonar kernels below)."""
+    """Every beam of vehicle ``b`` (the body of both batch sonar kernels below).
+
+    Two passes: the march brackets each beam's first echo between two samples, then the
+    bisections of all bracketed beams run in lockstep, one halving of every beam per pass. A
+    bisection is a chain of 24 dependent seabed lookups; side by side the beams' chains overlap
+    in the CPU instead of waiting on each other. Each beam does the same operations in the same
+    order as a bisection of its own, so the ranges are the same bits.
+    """
+    n_b = beams.shape[0]
     n_s = int(math.ceil((max_range + step) / step - 1e-12))
     # np.arange(0, max_range + step, step) has ceil((max_range + step) / step) samples
     z_clear = d_min - _CLEAR_MARGIN
@@ -249,7 +257,11 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
     cth, sth = math.cos(eta[b, 4]), math.sin(eta[b, 4])
     cps, sps = math.cos(eta[b, 5]), math.sin(eta[b, 5])
     ox, oy, oz = eta[b, 0], eta[b, 1], eta[b, 2]
-    for n in range(beams.shape[0]):
+    # per beam: NED direction (3), bracket (lo, hi) of the echo, range; bracketed beams listed
+    work = np.empty((6, n_b))
+    todo = np.empty(n_b, dtype=np.int64)
+    n_todo = 0
+    for n in range(n_b):
         bx, by, bz = beams[n, 0], beams[n, 1], beams[n, 2]
         # R = Rz(psi) Ry(theta) Rx(phi) (Fossen 2021 Eq. 2.18), body -> NED
         dxr = (cps * cth * bx + (-sps * cph + cps * sth * sph) * by
@@ -257,6 +269,7 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
         dyr = (sps * cth * bx + (cps * cph + sph * sth * sps) * by
                + (-cps * sph + sth * sps * cph) * bz)
         dzr = -sth * bx + cth * sph * by + cth * cph * bz
+        work[0, n], work[1, n], work[2, n] = dxr, dyr, dzr
         # clearance lost per sample, at most
         rate = (dzr + slope * math.sqrt(dxr * dxr + dyr * dyr)) * step
         r = max_range
@@ -273,16 +286,9 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
                     if k == 0:
                         r = 0.0
                     else:
-                        lo, hi = prev, s
-                        for _ in range(24):
-                            mid = 0.5 * (lo + hi)
-                            gm = oz + mid * dzr - bilinear_depth(
-                                depth, x0, y0, dx, dy, ox + mid * dxr, oy + mid * dyr)
-                            if gm >= 0.0:
-                                hi = mid
-                            else:
-                                lo = mid
-                        r = 0.5 * (lo + hi)
+                        work[3, n], work[4, n] = prev, s  # bisected below
+                        todo[n_todo] = n
+                        n_todo += 1
                     break
                 c = -g
             c -= _CLEAR_MARGIN
@@ -298,8 +304,25 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
             k += skip
             prev = min(k * step, max_range) if skip else s
             k += 1
+        work[5, n] = r
+    for _ in range(24):
+        for i in range(n_todo):
+            n = todo[i]
+            lo, hi = work[3, n], work[4, n]
+            mid = 0.5 * (lo + hi)
+            gm = oz + mid * work[2, n] - bilinear_depth(
+                depth, x0, y0, dx, dy, ox + mid * work[0, n], oy + mid * work[1, n])
+            if gm >= 0.0:
+                work[4, n] = mid
+            else:
+                work[3, n] = mid
+    for i in range(n_todo):
+        n = todo[i]
+        work[5, n] = 0.5 * (work[3, n] + work[4, n])
+    for n in range(n_b):
+        r = work[5, n]
         if radii.shape[0] > 0:
-            r = min(r, _ray_cylinders(ox, oy, dxr, dyr, centers, radii, max_range))
+            r = min(r, _ray_cylinders(ox, oy, work[0, n], work[1, n], centers, radii, max_range))
         out[b, n] = r
 
 
