@@ -137,3 +137,22 @@ def test_observation_kernel_equals_numpy_assembly(cls: str, noise: bool) -> None
     core.observation_backend = "numpy"  # the reference really is what the env can run
     obs, *_ = env.step(rng.uniform(-1.0, 1.0, (3, 9)))
     assert np.isfinite(obs).all() and np.abs(obs).max() <= 1.0
+
+
+def test_seabed_lookup_multiplies_only_where_that_is_the_division() -> None:
+    """The lookups multiply by 1/dx when dx is a power of two (the grids' 2 m), which gives the
+    division's bits; any other spacing divides."""
+    from auvlab.envs.kernels import _exact_inverse, bilinear_depth
+
+    assert _exact_inverse(2.0) == 0.5 and _exact_inverse(0.25) == 4.0
+    assert _exact_inverse(3.0) == 0.0 and _exact_inverse(0.1) == 0.0
+    rng = np.random.default_rng(0)
+    v = rng.uniform(-1e3, 1e3, 10_000)
+    for d in (2.0, 0.5, 1024.0):
+        np.testing.assert_array_equal(v * _exact_inverse(d), v / d)
+    depth = rng.uniform(30.0, 60.0, (40, 30))
+    for d in (2.0, 3.0):
+        inv = _exact_inverse(d)
+        for x, y in rng.uniform(-20.0, 130.0, (500, 2)):
+            assert bilinear_depth(depth, 1.0, -2.0, d, d, x, y, inv, inv) == bilinear_depth(
+                depth, 1.0, -2.0, d, d, x, y)

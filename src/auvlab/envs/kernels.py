@@ -73,6 +73,7 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
     c1, s1 = math.cos(e[3]), math.sin(e[3])
     c2, s2 = math.cos(e[4]), math.sin(e[4])
     c3, s3 = math.cos(e[5]), math.sin(e[5])
+    idx, idy = _exact_inverse(grid[2]), _exact_inverse(grid[3])
     for k in range(n_sub):
         t = t0 + k * dt
         vn, ve, vd = water_velocity_point(sea, e[0], e[1], e[2], t)
@@ -92,7 +93,8 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
             la[k, i] = a[i]
             lv[k, i] = vw[i]
         ls[k] = _speed_through_water(c1, s1, c2, s2, c3, s3, v, vw)
-        lh[k] = bilinear_depth(depth, grid[0], grid[1], grid[2], grid[3], e[0], e[1]) - e[2]
+        lh[k] = bilinear_depth(depth, grid[0], grid[1], grid[2], grid[3], e[0], e[1], idx,
+                               idy) - e[2]
 
 
 @functools.cache
@@ -166,11 +168,27 @@ def ideal_env_substeps(cp, seas, n_auvs, eta, nu, ref, t0, dt, n_sub, log_eta, l
 
 
 @njit(cache=True, inline="always")
-def bilinear_depth(depth, x0, y0, dx, dy, x, y):  # type: ignore[no-untyped-def]
-    """Seabed depth at (x, y), as :meth:`auvlab.sim.terrain.Bathymetry.depth_at` (clamped)."""
+def _exact_inverse(d):  # type: ignore[no-untyped-def]
+    """``1 / d`` if ``v * (1 / d)`` is ``v / d`` bit for bit for every v, else 0.0.
+
+    That holds when d is a power of two (1/d is then exact, so the product and the quotient are
+    the same real number, rounded once): the seabed grids' 2 m spacing is. A division costs ~13
+    cycles of latency, a multiplication 3, on every seabed lookup of the sonar's bisections.
+    """
+    m, _ = math.frexp(d)
+    inv = 1.0 / d
+    return inv if m == 0.5 and math.isfinite(inv) else 0.0
+
+
+@njit(cache=True, inline="always")
+def bilinear_depth(depth, x0, y0, dx, dy, x, y, idx=0.0, idy=0.0):  # type: ignore[no-untyped-def]
+    """Seabed depth at (x, y), as :meth:`auvlab.sim.terrain.Bathymetry.depth_at` (clamped);
+    ``idx``/``idy``: :func:`_exact_inverse` of dx/dy (0.0: divide)."""
     nx, ny = depth.shape
-    fx = min(max((x - x0) / dx, 0.0), nx - 1.0)
-    fy = min(max((y - y0) / dy, 0.0), ny - 1.0)
+    gx = (x - x0) * idx if idx != 0.0 else (x - x0) / dx
+    gy = (y - y0) * idy if idy != 0.0 else (y - y0) / dy
+    fx = min(max(gx, 0.0), nx - 1.0)
+    fy = min(max(gy, 0.0), ny - 1.0)
     i = min(int(fx), nx - 2)
     j = min(int(fy), ny - 2)
     tx = fx - i
@@ -257,6 +275,7 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
     cth, sth = math.cos(eta[b, 4]), math.sin(eta[b, 4])
     cps, sps = math.cos(eta[b, 5]), math.sin(eta[b, 5])
     ox, oy, oz = eta[b, 0], eta[b, 1], eta[b, 2]
+    idx, idy = _exact_inverse(dx), _exact_inverse(dy)
     # per beam: NED direction (3), bracket (lo, hi) of the echo, range; bracketed beams listed
     work = np.empty((6, n_b))
     todo = np.empty(n_b, dtype=np.int64)
@@ -281,7 +300,8 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
             if zs < z_clear:
                 c = d_min - zs  # no lookup: every node is at least this deep
             else:
-                g = zs - bilinear_depth(depth, x0, y0, dx, dy, ox + s * dxr, oy + s * dyr)
+                g = zs - bilinear_depth(depth, x0, y0, dx, dy, ox + s * dxr, oy + s * dyr,
+                                        idx, idy)
                 if g >= 0.0:
                     if k == 0:
                         r = 0.0
@@ -311,7 +331,7 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
             lo, hi = work[3, n], work[4, n]
             mid = 0.5 * (lo + hi)
             gm = oz + mid * work[2, n] - bilinear_depth(
-                depth, x0, y0, dx, dy, ox + mid * work[0, n], oy + mid * work[1, n])
+                depth, x0, y0, dx, dy, ox + mid * work[0, n], oy + mid * work[1, n], idx, idy)
             if gm >= 0.0:
                 work[4, n] = mid
             else:
