@@ -163,6 +163,10 @@ def test_numpy_fill_function_is_used() -> None:
     """NumPy's wheels export random_standard_normal_fill (1.26 to 2.4 at least), so the compiled
     path is the one that runs; should a build stop exporting it, this fails rather than letting
     the environments slow down unnoticed."""
+    import sys
+
     from auvlab.envs.draws import NORMAL_FILL_COMPILED
 
+    if sys.platform != "linux":  # the symbol export is checked where CI runs
+        pytest.skip(f"NumPy's symbol exports are only checked on Linux, not {sys.platform}")
     assert NORMAL_FILL_COMPILED
