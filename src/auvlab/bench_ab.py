@@ -9,9 +9,11 @@ current / baseline with its quartiles: drift slower than a round cancels in each
 
 Workloads use only APIs that older checkouts have too (``sonar`` needs ``seabed_bounds``, from
 1245357 on): ``single-env`` (DataCollectionEnv, 2 AUVs, ES, random actions; RL steps/s),
-``vector-env`` (the batched VectorEnv; RL steps/s summed over ``n_envs``), ``env-kernel`` (the
-compiled sub-steps of one RL step of that VectorEnv alone, ``BatchedCore._simulate``, from the
-same state every call; vehicle sub-steps/s), ``closed-loop``
+``vector-env`` (the batched VectorEnv; RL steps/s summed over ``n_envs``), ``env-kernel`` (one
+RL step's sub-steps of that VectorEnv without the task and the observation: the ADCP noise
+draws and the compiled kernel, ``BatchedCore._simulate`` with the references of
+``BatchedCore.references``, both there since 190609a, from the same state every call; vehicle
+sub-steps/s), ``closed-loop``
 (``run_closed_loop``: 20 S-surface sub-steps of one vehicle in the ES sea per call; vehicle
 sub-steps/s) and ``sonar`` (``sonar_ranges`` of the 2 ``n_envs`` AUVs of a VectorEnv over the
 default seabed, after one call for 2 AUVs, as a single env makes before a VectorEnv in

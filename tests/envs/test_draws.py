@@ -157,6 +157,10 @@ def test_standard_normal_rows_fallback_and_errors(monkeypatch: pytest.MonkeyPatc
         draws.standard_normal_rows(ours, np.zeros((4, 9), dtype=np.float32), np.ones(4, bool))
     with pytest.raises(ValueError, match="row axis"):
         draws.standard_normal_rows(ours, np.zeros((3, 9)), np.ones(3, dtype=bool))
+    frozen = np.zeros((4, 9))
+    frozen.flags.writeable = False
+    with pytest.raises(ValueError, match="read-only"):
+        draws.standard_normal_rows(ours, frozen, np.ones(4, dtype=bool))
 
 
 def test_numpy_fill_function_is_used() -> None:

@@ -265,22 +265,46 @@ def test_metrics_take_the_cores_contact_or_compute_it() -> None:
     pos = rng.uniform(0.0, 12.0, (E, N, K + 1, 3))  # close enough for some contacts
     power = rng.uniform(50.0, 200.0, (E, N, K))
     alt = rng.uniform(5.0, 30.0, (E, N, K))
-    for task, m0, extra in (
-        (dc, dc.init_metrics(E, N), {"events": dc.DataCollectionEvents(
-            np.zeros((E, N), bool), np.full((E, N), -1), np.zeros((E, N)), np.zeros((E, N)),
-            np.zeros((E, N), bool), np.zeros(E, dtype=np.int64), np.zeros((E, N), np.int64))}),
-        (tt, tt.init_metrics(E, N), {"target_pos": rng.uniform(0.0, 6.0, (E, 3))}),
-    ):
-        cfg = (dc.DataCollectionConfig(n_auvs=N) if task is dc
-               else tt.TargetTrackingConfig(n_auvs=N))
-        contact = auv_contact(pos[:, :, 1:], cfg.crash_distance_m)
-        assert contact.any() and not contact.all()
+    common = {"power_w": power, "altitude_m": alt, "positions": pos}
+    dcc = dc.DataCollectionConfig(n_auvs=N)
+    ttc = tt.TargetTrackingConfig(n_auvs=N)
+    events = dc.DataCollectionEvents(
+        np.zeros((E, N), bool), np.full((E, N), -1), np.zeros((E, N)), np.zeros((E, N)),
+        np.zeros((E, N), bool), np.zeros(E, dtype=np.int64), np.zeros((E, N), np.int64))
+    target = rng.uniform(0.0, 12.0, (E, 3))
 
-        def run(c: np.ndarray | None, t=task, m=m0, kw=extra, cf=cfg):  # noqa: ANN001, ANN202
-            args = (cf, m, kw["events"]) if t is dc else (cf, m)
-            rest = {} if t is dc else {"target_pos": kw["target_pos"]}
-            return t.update_metrics(*args, **rest, power_w=power, altitude_m=alt,
-                                    positions=pos, contact=c).common.collisions
+    def collisions(contact: np.ndarray | None) -> list[np.ndarray]:
+        a = dc.update_metrics(dcc, dc.init_metrics(E, N), events, contact=contact, **common)
+        b = tt.update_metrics(ttc, tt.init_metrics(E, N), target_pos=target, contact=contact,
+                              **common)
+        return [a.common.collisions, b.common.collisions]
 
-        np.testing.assert_array_equal(run(contact), run(None))
-        assert not np.array_equal(run(~contact), run(None))
+    contact = auv_contact(pos[:, :, 1:], dcc.crash_distance_m)
+    assert dcc.crash_distance_m == ttc.crash_distance_m
+    assert contact.any() and not contact.all()
+    for x, y in zip(collisions(contact), collisions(None), strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert not np.array_equal(collisions(~contact)[0], collisions(None)[0])
+
+
+def test_threaded_draws_give_the_one_thread_episode(monkeypatch: pytest.MonkeyPatch) -> None:
+    """From PARALLEL_ROWS environments on, the arrivals and the sensor noise are drawn on numba's
+    threads: the VectorEnv's observations and rewards are those of the one-thread draws."""
+    import auvlab.envs.draws as draws
+
+    n = draws.PARALLEL_ROWS + 4
+
+    def episode() -> list[np.ndarray]:
+        venv = DataCollectionVectorEnv(num_envs=n, sea="es", episode_s=4.0)
+        obs, _ = venv.reset(seed=3)
+        out = [obs]
+        acts = np.random.default_rng(1).uniform(-1.0, 1.0, (5, n, 6))
+        for a in acts:
+            o, r, _, _, _ = venv.step(a)
+            out += [o, r]
+        return out
+
+    threaded = episode()
+    monkeypatch.setattr(draws, "PARALLEL_ROWS", 10**9)
+    for x, y in zip(threaded, episode(), strict=True):
+        np.testing.assert_array_equal(x, y)

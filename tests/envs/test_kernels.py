@@ -96,7 +96,14 @@ def test_env_kernel_equals_closed_loop_per_environment() -> None:
              *logs, *geo, speed, alt)
         np.testing.assert_allclose(alt, bathy.depth_at(logs[0][..., :2]) - logs[0][..., 2],
                                    rtol=0, atol=1e-9)
-        assert np.all(speed > 0.0)
+        # the speed log is the speed through the water after each sub-step: nu minus the
+        # current in body axes, both at the attitude the sub-step ended in
+        from auvlab.sim.gnc import Rzyx
+
+        ang = logs[0][..., 3:6]
+        R = Rzyx(ang[..., 0], ang[..., 1], ang[..., 2])  # (4, K, 3, 3) body -> NED
+        rel = logs[1][..., :3] - np.einsum("...ji,...j->...i", R, logs[3])
+        np.testing.assert_allclose(speed, np.linalg.norm(rel, axis=-1), rtol=1e-13, atol=0)
         for env in range(2):
             rows = slice(2 * env, 2 * env + 2)
             c2 = make_controller("s-surface", batch=2)
@@ -156,3 +163,31 @@ def test_seabed_lookup_multiplies_only_where_that_is_the_division() -> None:
         for x, y in rng.uniform(-20.0, 130.0, (500, 2)):
             assert bilinear_depth(depth, 1.0, -2.0, d, d, x, y, inv, inv) == bilinear_depth(
                 depth, 1.0, -2.0, d, d, x, y)
+
+
+@pytest.mark.parametrize("spacing", [2.0, 3.0])  # multiply by 1/dx, and divide
+def test_sonar_bisection_resolves_the_echo_to_a_step_over_2_to_the_25(spacing: float) -> None:
+    """Over a flat seabed the first echo of a beam going down at bz is at (D - z) / bz exactly.
+    The march brackets it within one ``step``, and the 24 halvings that follow leave the reported
+    midpoint within step / 2^25 of it: fewer halvings, or a lost bracket, fail here."""
+    from auvlab.envs.kernels import _sonar_parallel, _sonar_serial, seabed_bounds
+
+    sonar = Sonar(SonarConfig(noiseless=True))
+    depth = np.full((60, 60), 40.0)
+    rng = np.random.default_rng(2)
+    n = 64
+    eta = np.zeros((n, 6))
+    eta[:, :2] = rng.uniform(20.0, 80.0, (n, 2))
+    eta[:, 2] = rng.uniform(5.0, 35.0, n)
+    eta[:, 5] = rng.uniform(-3.0, 3.0, n)  # heading turns the fan, not its depression
+    bz = sonar.beams[:, 2]
+    exact = (40.0 - eta[:, 2:3]) / np.where(bz > 0.0, bz, np.nan)
+    hit = exact <= sonar.cfg.max_range
+    assert hit.sum() > 3 * n
+    for kern in (_sonar_parallel, _sonar_serial):
+        out = np.empty((n, sonar.n_beams))
+        kern(eta, sonar.beams, depth, 0.0, 0.0, spacing, spacing, np.zeros((0, 2)), np.zeros(0),
+             sonar.cfg.max_range, sonar.cfg.step, *seabed_bounds(depth, spacing, spacing), out)
+        err = np.abs(out[hit] - exact[hit])
+        assert err.max() <= sonar.cfg.step / 2**25 + 1e-12
+        np.testing.assert_array_equal(out[~hit], sonar.cfg.max_range)  # no echo

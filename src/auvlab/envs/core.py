@@ -551,7 +551,8 @@ class BatchedCore:
 
     def _collided(self, pos_sub: F64, contact: NDArray[np.bool_]) -> NDArray[np.bool_]:
         """(n_envs, n_auvs) AUVs that collided this step: the AUV-AUV ``contact`` (the target
-        tracking adds its obstacles)."""
+        tracking adds its obstacles). Returns ``contact`` itself, which the metrics use too: an
+        override must copy it before changing it."""
         return contact
 
     # ------------------------------------------------------------------ observation

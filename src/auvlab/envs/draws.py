@@ -292,6 +292,8 @@ def standard_normal_rows(gens: list[np.random.Generator], out: NDArray[np.float6
         raise ValueError(f"standard_normal_rows: {len(gens)} generators, active {active.shape} "
                          f"and out {out.shape} ({out.dtype}, C-contiguous float64 expected) "
                          "must agree on the row axis")
+    if not out.flags.writeable:  # the compiled fill writes through a pointer: check here
+        raise ValueError("standard_normal_rows: output array is read-only")
     rows = np.flatnonzero(active)
     if not rows.size or not out.shape[1]:
         return

@@ -61,6 +61,13 @@ def _speed_through_water(cph, sph, cth, sth, cps, sps, v, vw):  # type: ignore[n
     return math.sqrt(du * du + dv * dv + dw * dw)
 
 
+@njit(cache=True, inline="always")
+def _attitude_trig(e):  # type: ignore[no-untyped-def]
+    """libm (cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of a pose ``e`` (6,)."""
+    return (math.cos(e[3]), math.sin(e[3]), math.cos(e[4]), math.sin(e[4]), math.cos(e[5]),
+            math.sin(e[5]))
+
+
 # Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
 # raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
 # (seen twice while developing). Compiling per process costs seconds and is always correct.
@@ -70,9 +77,7 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
     # libm cos/sin of the attitude, computed once per sub-step: after a sub-step they serve its
     # speed log and the next sub-step's dynamics (the law between them does not move the
     # vehicle), where each needed its own six before
-    c1, s1 = math.cos(e[3]), math.sin(e[3])
-    c2, s2 = math.cos(e[4]), math.sin(e[4])
-    c3, s3 = math.cos(e[5]), math.sin(e[5])
+    c1, s1, c2, s2, c3, s3 = _attitude_trig(e)
     idx, idy = _exact_inverse(grid[2]), _exact_inverse(grid[3])
     for k in range(n_sub):
         t = t0 + k * dt
@@ -83,9 +88,7 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
         vm[2] = vd + noise_b[k, 2]
         law(cp, c, e, v, a, r, vm, dt, uc)
         substep_trig(p, e, v, a, uc, vw, dt, method, c1, s1, c2, s2, c3, s3)
-        c1, s1 = math.cos(e[3]), math.sin(e[3])
-        c2, s2 = math.cos(e[4]), math.sin(e[4])
-        c3, s3 = math.cos(e[5]), math.sin(e[5])
+        c1, s1, c2, s2, c3, s3 = _attitude_trig(e)  # the new attitude
         for i in range(6):
             le[k, i] = e[i]
             ln[k, i] = v[i]
@@ -175,6 +178,8 @@ def _exact_inverse(d):  # type: ignore[no-untyped-def]
     the same real number, rounded once): the seabed grids' 2 m spacing is. A division costs ~13
     cycles of latency, a multiplication 3, on every seabed lookup of the sonar's bisections.
     """
+    if not d > 0.0:  # also NaN: the lookup divides (as it always did)
+        return 0.0
     m, _ = math.frexp(d)
     inv = 1.0 / d
     return inv if m == 0.5 and math.isfinite(inv) else 0.0

@@ -329,8 +329,13 @@ def substep(p: np.ndarray, eta: np.ndarray, nu: np.ndarray, ua: np.ndarray, uc: 
 def substep_trig(p: np.ndarray, eta: np.ndarray, nu: np.ndarray, ua: np.ndarray,
                  uc: np.ndarray, vw: np.ndarray, dt: float, method: int, c1: float, s1: float,
                  c2: float, s2: float, c3: float, s3: float) -> None:
-    """:func:`substep` given ``cos``/``sin`` (libm's ``math.cos``/``math.sin``) of the attitude
-    ``eta[3:6]`` = (phi, theta, psi), for a caller that has them already: same bits.
+    """:func:`substep` for a caller that has the attitude's cos and sin already: same bits.
+
+    Args:
+        p, eta, nu, ua, uc, vw, dt, method: as :func:`substep`.
+        c1, s1, c2, s2, c3, s3: ``math.cos``/``math.sin`` (libm, as :func:`substep` computes
+            them) of ``eta[3]``, ``eta[4]``, ``eta[5]`` = phi, theta, psi [rad]; anything else
+            gives a different sub-step.
     """
     x0, y0, z0, ph0, th0, ps0 = eta[0], eta[1], eta[2], eta[3], eta[4], eta[5]
     u0, v0, w0, p0, q0, r0 = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
