@@ -68,6 +68,7 @@ from auvlab.sim.terrain import (
     make_obstacles,
 )
 from auvlab.sim.vehicle.params import Remus100Params
+from auvlab.sim.vehicle.remus100 import SERIAL_BELOW  # vehicles; fewer run on one thread
 from auvlab.tasks import data_collection as dc
 from auvlab.tasks import observation as ob
 from auvlab.tasks import target_tracking as tt
@@ -78,7 +79,6 @@ from auvlab.viz.record import EpisodeRecord
 __all__ = ["StepResult", "BatchedCore", "DataCollectionCore", "TargetTrackingCore", "CORES"]
 
 F64 = NDArray[np.float64]
-SERIAL_BELOW = 64  # vehicles; below this the kernel runs on one thread
 _WAVE_GRID = 12  # wave-surface samples per axis in a record
 _WAVE_EVERY_S = 10.0  # wave-surface sample period in a record [s]
 
