@@ -296,6 +296,11 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
         work[0, n], work[1, n], work[2, n] = dxr, dyr, dzr
         # clearance lost per sample, at most
         rate = (dzr + slope * math.sqrt(dxr * dxr + dyr * dyr)) * step
+        # c * (1 / rate) can round one ulp above c / rate, so int() may skip one sample more
+        # where c / rate is within an ulp of an integer: that sample is still clear, by
+        # _CLEAR_MARGIN, so the ranges do not change, and the march's chain loses a division.
+        # (1 / rate overflows only for a subnormal rate; min() then skips to the end, correctly.)
+        irate = 1.0 / rate if rate > 0.0 else 0.0
         r = max_range
         prev = 0.0
         k = 0
@@ -325,7 +330,7 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
             elif c >= rate * n_s:
                 skip = n_s
             else:
-                skip = int(c / rate)
+                skip = int(min(c * irate, float(n_s)))
             k += skip
             prev = min(k * step, max_range) if skip else s
             k += 1
