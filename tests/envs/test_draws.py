@@ -11,21 +11,28 @@ def _pair(n: int) -> tuple[list[np.random.Generator], list[np.random.Generator]]
             [np.random.default_rng(100 + i) for i in range(n)])
 
 
-def test_bit_identical_to_numpy_counts_and_states() -> None:
-    ours, ref = _pair(7)
-    lam = np.random.default_rng(0).uniform(0.0, 9.99, (7, 5, 3))
-    lam[0, 0, 0] = 0.0  # NumPy returns 0 without drawing
-    lam[1, :, :] = 9.99  # near the multiplication method's limit: long products
-    active = np.array([True, True, False, True, True, False, True])
-    for _ in range(300):
+def _assert_poisson_as_numpy(ours: list[np.random.Generator], ref: list[np.random.Generator],
+                             lam: np.ndarray, active: np.ndarray, rounds: int) -> None:
+    """``rounds`` calls of poisson_rows on ``ours`` equal each active row's own
+    ``Generator.poisson`` on ``ref`` (inactive rows 0), and leave the generators where NumPy
+    leaves them."""
+    for _ in range(rounds):
         got = poisson_rows(ours, lam, active)
         want = np.zeros_like(got)
         for e in np.flatnonzero(active):
             want[e] = ref[e].poisson(lam[e])
         np.testing.assert_array_equal(got, want)
         assert got.dtype == np.int64 and not got[~active].any()
-    # the generators are left exactly where NumPy leaves them
     assert all(a.random() == b.random() for a, b in zip(ours, ref, strict=True))
+
+
+def test_bit_identical_to_numpy_counts_and_states() -> None:
+    ours, ref = _pair(7)
+    lam = np.random.default_rng(0).uniform(0.0, 9.99, (7, 5, 3))
+    lam[0, 0, 0] = 0.0  # NumPy returns 0 without drawing
+    lam[1, :, :] = 9.99  # near the multiplication method's limit: long products
+    active = np.array([True, True, False, True, True, False, True])
+    _assert_poisson_as_numpy(ours, ref, lam, active, rounds=300)
 
 
 def test_ptrs_range_bit_identical() -> None:
@@ -82,13 +89,7 @@ def test_poisson_threaded_rows_bit_identical() -> None:
     lam = np.random.default_rng(1).uniform(0.0, 30.0, (n, 6))
     active = np.ones(n, dtype=bool)
     active[5] = False
-    for _ in range(50):
-        got = poisson_rows(ours, lam, active)
-        want = np.zeros_like(got)
-        for e in np.flatnonzero(active):
-            want[e] = ref[e].poisson(lam[e])
-        np.testing.assert_array_equal(got, want)
-    assert all(a.random() == b.random() for a, b in zip(ours, ref, strict=True))
+    _assert_poisson_as_numpy(ours, ref, lam, active, rounds=50)
 
 
 def test_shared_generator_draws_in_row_order() -> None:

@@ -276,9 +276,7 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
     n_s = int(math.ceil((max_range + step) / step - 1e-12))
     # np.arange(0, max_range + step, step) has ceil((max_range + step) / step) samples
     z_clear = d_min - _CLEAR_MARGIN
-    cph, sph = math.cos(eta[b, 3]), math.sin(eta[b, 3])
-    cth, sth = math.cos(eta[b, 4]), math.sin(eta[b, 4])
-    cps, sps = math.cos(eta[b, 5]), math.sin(eta[b, 5])
+    cph, sph, cth, sth, cps, sps = _attitude_trig(eta[b])
     ox, oy, oz = eta[b, 0], eta[b, 1], eta[b, 2]
     idx, idy = _exact_inverse(dx), _exact_inverse(dy)
     # per beam: NED direction (3), bracket (lo, hi) of the echo, range; bracketed beams listed
@@ -427,9 +425,7 @@ def assemble_observation(eta, nu, vw, pos_obs, goal, ranges, task, n_auvs, depth
     noisy_att = att_rv.shape[0] > 0
     noisy_sonar = sonar_z.shape[0] > 0
     for b in range(B):
-        cph, sph = math.cos(eta[b, 3]), math.sin(eta[b, 3])
-        cth, sth = math.cos(eta[b, 4]), math.sin(eta[b, 4])
-        cps, sps = math.cos(eta[b, 5]), math.sin(eta[b, 5])
+        cph, sph, cth, sth, cps, sps = _attitude_trig(eta[b])
         # R(Theta) (Fossen 2021 Eq. 2.18); the body vector is R^T v
         r00, r01, r02 = cps * cth, -sps * cph + cps * sth * sph, sps * sph + cps * cph * sth
         r10, r11, r12 = sps * cth, cps * cph + sph * sth * sps, -cps * sph + sth * sps * cph
