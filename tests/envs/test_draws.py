@@ -108,7 +108,7 @@ def test_shared_generator_draws_in_row_order() -> None:
 
 
 # --------------------------------------------------------------------------- standard normals
-@pytest.mark.parametrize("n", [3, 64])  # one thread and the threaded kernel
+@pytest.mark.parametrize("n", [2, 6, 64])  # NumPy's loop, one thread, the threaded kernel
 def test_standard_normal_rows_bit_identical(n: int) -> None:
     from auvlab.envs.draws import standard_normal_rows
 
@@ -126,17 +126,36 @@ def test_standard_normal_rows_bit_identical(n: int) -> None:
     assert all(a.random() == b.random() for a, b in zip(ours, ref, strict=True))
 
 
+def test_standard_normal_rows_compiled_from_threshold(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Below COMPILED_NORMAL_ROWS active rows NumPy's own per-row call runs; from it on, the
+    compiled fill (so the bit-identity tests above cover both paths)."""
+    import auvlab.envs.draws as draws
+
+    calls = []
+    kern = draws._normal_rows_serial
+    monkeypatch.setattr(draws, "_normal_rows_serial", lambda *a: calls.append(1) or kern(*a))
+    k = draws.COMPILED_NORMAL_ROWS
+    for n, compiled in ((k - 1, False), (k, True)):
+        calls.clear()
+        ours, ref = _pair(n)
+        got = np.zeros((n, 5))
+        draws.standard_normal_rows(ours, got, np.ones(n, dtype=bool))
+        np.testing.assert_array_equal(got, np.stack([g.standard_normal(5) for g in ref]))
+        assert bool(calls) is compiled
+
+
 def test_standard_normal_rows_other_bit_generators_and_views() -> None:
     from auvlab.envs.draws import standard_normal_rows
 
     def gens() -> list[np.random.Generator]:
         return [np.random.Generator(np.random.SFC64(3)), np.random.Generator(np.random.MT19937(4)),
-                np.random.Generator(np.random.Philox(5))]
+                np.random.Generator(np.random.Philox(5)),
+                np.random.Generator(np.random.PCG64DXSM(6))]
 
     ours, ref = gens(), gens()
-    noise = np.zeros((6, 5, 3))  # 3 envs x 2 AUVs, as the environments lay it out
-    standard_normal_rows(ours, noise.reshape(3, -1), np.ones(3, dtype=bool))
-    want = np.zeros((6, 5, 3))
+    noise = np.zeros((8, 5, 3))  # 4 envs x 2 AUVs, as the environments lay it out
+    standard_normal_rows(ours, noise.reshape(4, -1), np.ones(4, dtype=bool))
+    want = np.zeros((8, 5, 3))
     for e, g in enumerate(ref):
         g.standard_normal(out=want[2 * e:2 * e + 2])
     np.testing.assert_array_equal(noise, want)
@@ -175,3 +194,29 @@ def test_numpy_fill_function_is_used() -> None:
     if sys.platform != "linux":  # the symbol export is checked where CI runs
         pytest.skip(f"NumPy's symbol exports are only checked on Linux, not {sys.platform}")
     assert NORMAL_FILL_COMPILED
+
+
+def test_row_generators_cache_follows_assignment() -> None:
+    """RowGenerators keeps the C addresses of the generator each row holds now: after a row is
+    given a new generator the draws come from that one, exactly as from the list."""
+    from auvlab.envs.draws import PARALLEL_ROWS, RowGenerators, standard_normal_rows
+
+    n = PARALLEL_ROWS + 4
+    shared = np.random.default_rng(1)
+    rows = RowGenerators([shared] * n)
+    assert len(rows) == n and rows[3] is shared and not rows.distinct()
+    fresh = [np.random.default_rng(200 + e) for e in range(n)]
+    for e, g in enumerate(fresh):
+        rows[e] = g
+    assert rows.distinct() and list(rows) == fresh
+    ref = [np.random.default_rng(200 + e) for e in range(n)]
+    lam = np.full((n, 6), 2.5)
+    np.testing.assert_array_equal(poisson_rows(rows, lam, np.ones(n, dtype=bool)),
+                                  np.stack([g.poisson(r) for g, r in zip(ref, lam, strict=True)]))
+    pick = np.array([5, 2, 9, 11, 0])
+    sub = rows.take(pick)
+    assert [sub[i] for i in range(len(pick))] == [fresh[e] for e in pick]
+    assert rows.take(np.arange(n)) is rows
+    got = np.zeros((len(pick), 3))
+    standard_normal_rows(sub, got, np.ones(len(pick), dtype=bool))
+    np.testing.assert_array_equal(got, np.stack([ref[e].standard_normal(3) for e in pick]))

@@ -99,10 +99,10 @@ def _first(info: dict[str, Any]) -> dict[str, Any]:
     """Environment 0's slice of a batched info dict."""
     out: dict[str, Any] = {}
     for k, v in info.items():
-        if isinstance(v, dict):
-            out[k] = _first(v)
-        elif isinstance(v, np.ndarray) and v.ndim:
+        if type(v) is np.ndarray and v.ndim:  # the usual case first: one test per entry
             out[k] = v[0].copy()
+        elif isinstance(v, dict):
+            out[k] = _first(v)
         else:
             a = np.asarray(v)
             out[k] = a[0].copy() if a.ndim else a.item()

@@ -44,7 +44,7 @@ from auvlab.config import validate
 from auvlab.control import base as cb
 from auvlab.control.registry import make_controller
 from auvlab.envs.config import EnvOptions
-from auvlab.envs.draws import poisson_rows, standard_normal_rows
+from auvlab.envs.draws import RowGenerators, poisson_rows, standard_normal_rows
 from auvlab.envs.kernels import (
     assemble_observation,
     env_kernels,
@@ -135,7 +135,7 @@ class _RowGenerators:
     on axis 0 (arrivals) and ``random((k, n_envs))`` with the environment last (manoeuvres).
     """
 
-    def __init__(self, gens: list[np.random.Generator], active: NDArray[np.bool_]) -> None:
+    def __init__(self, gens: RowGenerators, active: NDArray[np.bool_]) -> None:
         self.gens = gens
         self.active = active
 
@@ -251,7 +251,7 @@ class BatchedCore:
         self._seabed_bounds = seabed_bounds(self.bathy.depth, self.bathy.dx, self.bathy.dy)
         #: "numba" (the compiled assembly) or "numpy" (its reference, for tests)
         self.observation_backend = "numba"
-        self.rngs: list[np.random.Generator] = [np.random.default_rng(0)] * self.n_envs
+        self.rngs = RowGenerators([np.random.default_rng(0)] * self.n_envs)
         self.record_env: int | None = 0 if self.n_envs == 1 else None
         self._alloc()
 
@@ -377,8 +377,9 @@ class BatchedCore:
     # ------------------------------------------------------------------ step
     def references(self, action: F64, hovering: NDArray[np.bool_]) -> F64:
         """(B, N_REF) references from (n_envs, n_auvs, 3) actions; station hold where hovering."""
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(-1, 3), -1.0, 1.0)
-        a[np.isnan(a)] = 0.0  # clip keeps NaN; +-inf are clipped to +-1 (as nan_to_num then clip)
+        # = np.clip(a, -1, 1), without its wrapper: NaN kept, +-inf to +-1 (as nan_to_num, clip)
+        a = np.minimum(np.maximum(np.asarray(action, dtype=np.float64).reshape(-1, 3), -1.0), 1.0)
+        a[np.isnan(a)] = 0.0
         s = self.opts.action
         ref = np.zeros((a.shape[0], cb.N_REF))
         ref[:, cb.REF_THETA] = a[:, 0] * s.pitch_max_rad
@@ -433,7 +434,7 @@ class BatchedCore:
         E, N, K = self.n_envs, self.n_auvs, self.n_sub
         energy = self.cfg.energy
         speed = self.log_speed
-        hv = np.broadcast_to(np.asarray(hovering, bool).reshape(E * N, 1), speed.shape)
+        hv = np.asarray(hovering, bool).reshape(E * N, 1)  # broadcast over K by np.where
         if energy.model == "drag_fit":
             p = drag_fit_power(energy, speed, hv)
         else:
@@ -470,6 +471,7 @@ class BatchedCore:
         positions = np.concatenate([start[:, :, None], pos_sub], axis=2)
         altitude = self.log_alt.reshape(E, N, K)
         power = self._power(hovering)
+        power_w = power.mean(axis=-1)  # (E, N) mean over the step: the reward's and info's
         end = pos_sub[:, :, -1]
         seabed_end = altitude[..., -1] + end[..., 2]
         # AUV-AUV contact at any sub-step, once: the collision limit and the metrics both use it
@@ -477,14 +479,14 @@ class BatchedCore:
         # limits first: the task's reward charges the AUVs that end the episode (crash term)
         terminated, reasons, culprits = self._limits(pos_sub, altitude, diverged, contact)
         rng = _RowGenerators(self.rngs, active)
-        terms, reward, info = self._task_step(rng, start, end, seabed_end, power, altitude,
-                                              positions, culprits, contact)
+        terms, reward, info = self._task_step(rng, start, end, seabed_end, power, power_w,
+                                              altitude, positions, culprits, contact)
         self.time_s += self.rl_dt
         self.steps += 1
         self.usv_xy = usv_step(self.usv_xy, end, self.rl_dt, self.sensors.usv.max_speed)
         truncated = (self.steps >= self.n_steps) & ~terminated
         obs = np.zeros((E, N, self.obs_dim), dtype=np.float32)
-        rows = np.flatnonzero(active)
+        rows = active.nonzero()[0]
         if rows.size:
             obs[rows] = self._observe(rows, info.get("_events"))
         info.pop("_events", None)
@@ -493,7 +495,7 @@ class BatchedCore:
         info["reward_weighted"] = {k: w.scale * getattr(w, k) * v for k, v in terms.items()}
         info["terminated_by"] = reasons
         info["time_s"] = self.time_s.copy()
-        info["power_w"] = power.mean(axis=-1)
+        info["power_w"] = power_w
         done = terminated | truncated
         if done.any():
             info["episode"] = self.summary()
@@ -529,9 +531,10 @@ class BatchedCore:
             pair), the ones a task's crash term charges.
         """
         lim = self.opts.limits
+        anyof = np.logical_or.reduce  # = ndarray.any, without the method's Python wrapper
         per_auv: dict[str, NDArray[np.bool_]] = {"diverged": np.asarray(diverged, dtype=bool)}
         if lim.seabed:
-            per_auv["seabed"] = (altitude < lim.seabed_contact_m).any(axis=2)
+            per_auv["seabed"] = anyof(altitude < lim.seabed_contact_m, axis=2)
         if lim.collision:
             per_auv["collision"] = self._collided(pos_sub, contact)
         if lim.outside_m is not None:
@@ -540,14 +543,14 @@ class BatchedCore:
             m = lim.outside_m
             out = (xy[..., 0] < -m) | (xy[..., 0] > ax + m) | (xy[..., 1] < -m) | (
                 xy[..., 1] > ay + m)
-            per_auv["outside"] = out.any(axis=2)
+            per_auv["outside"] = anyof(out, axis=2)
         if lim.surface:
-            per_auv["surface"] = (pos_sub[..., 2] < 0.0).any(axis=2)
+            per_auv["surface"] = anyof(pos_sub[..., 2] < 0.0, axis=2)
         culprits = np.zeros((self.n_envs, self.n_auvs), dtype=bool)
         for v in per_auv.values():
             culprits |= v
-        reasons = {k: v.any(axis=1) for k, v in per_auv.items()}
-        return culprits.any(axis=1), reasons, culprits
+        reasons = {k: anyof(v, axis=1) for k, v in per_auv.items()}
+        return anyof(culprits, axis=1), reasons, culprits
 
     def _collided(self, pos_sub: F64, contact: NDArray[np.bool_]) -> NDArray[np.bool_]:
         """(n_envs, n_auvs) AUVs that collided this step: the AUV-AUV ``contact`` (the target
@@ -575,7 +578,7 @@ class BatchedCore:
         total = sum(need.values())
         z = np.zeros((R, total))
         if total:
-            standard_normal_rows([self.rngs[e] for e in rows], z, np.ones(R, dtype=bool))
+            standard_normal_rows(self.rngs.take(rows), z, np.ones(R, dtype=bool))
         cut, off = {}, 0
         for k, n in need.items():
             cut[k] = z[:, off:off + n]
@@ -612,7 +615,8 @@ class BatchedCore:
                      b.y0, b.dx, b.dy, self.obstacles.center, self.obstacles.radius,
                      sn.sonar.max_range, sn.sonar.step, ranges, self._seabed_bounds)
         m = _Measured(eta=eta, nu=nu, vw=self.vw_obs[vidx].reshape(R, N, 3), pos=pos_rep,
-                      goal=np.broadcast_to(goal, (R, N, 3)), ranges=ranges.reshape(R, N, S),
+                      goal=goal if goal.shape == (R, N, 3) else np.broadcast_to(goal, (R, N, 3)),
+                      ranges=ranges.reshape(R, N, S),
                       task=np.asarray(self._task_obs(rows, eta, events), dtype=np.float64),
                       att_rv=att_rv, gyro=gyro,
                       sonar_z=cut["sonar"].reshape(R, N, S) if need["sonar"] else None)
@@ -702,12 +706,13 @@ class BatchedCore:
         raise NotImplementedError
 
     def _task_step(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
-                   altitude: F64, positions: F64, culprits: NDArray[np.bool_],
+                   power_w: F64, altitude: F64, positions: F64, culprits: NDArray[np.bool_],
                    contact: NDArray[np.bool_]
                    ) -> tuple[dict[str, F64], F64, dict[str, Any]]:  # pragma: no cover
         """Task step, reward terms and metrics; ``start``/``end`` (E, N, 3) positions at the
-        step's start and end, ``culprits`` (E, N) the AUVs that ended the episode, ``contact``
-        (E, N) the AUV-AUV contacts of the step (for the metrics)."""
+        step's start and end, ``power`` (E, N, K) the sub-steps' power and ``power_w`` (E, N)
+        its mean, ``culprits`` (E, N) the AUVs that ended the episode, ``contact`` (E, N) the
+        AUV-AUV contacts of the step (for the metrics)."""
         raise NotImplementedError
 
     def _task_obs(self, rows: NDArray[np.int64], eta: F64, events: Any) -> F64:  # pragma: no cover
@@ -767,7 +772,7 @@ class BatchedCore:
         served = info.get("served")
         node = info.get("served_node")
         if served is not None:
-            for i in np.flatnonzero(served[e]):
+            for i in served[e].nonzero()[0]:
                 self._rec["service_t"].append(float(self.time_s[e]))
                 self._rec["service_node"].append(int(node[e, i]))
                 self._rec["service_auv"].append(int(i))
@@ -878,13 +883,12 @@ class DataCollectionCore(BatchedCore):
         return nodes[np.arange(rows.size)[:, None], self.state.targets[rows]]
 
     def _task_step(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
-                   altitude: F64, positions: F64, culprits: NDArray[np.bool_],
+                   power_w: F64, altitude: F64, positions: F64, culprits: NDArray[np.bool_],
                    contact: NDArray[np.bool_]) -> tuple[dict[str, F64], F64, dict[str, Any]]:
         cfg = self.cfg
         hovering_before = self.state.hovering
         state, events = dc.step(cfg, self.state, rng, end)
-        terms = dc.reward_terms(cfg, state, events, end, seabed_end, power.mean(axis=-1),
-                                start, culprits)
+        terms = dc.reward_terms(cfg, state, events, end, seabed_end, power_w, start, culprits)
         reward = dc.reward(cfg, terms)
         self.metrics = dc.update_metrics(cfg, self.metrics, events, power_w=power,
                                          altitude_m=altitude, positions=positions,
@@ -960,11 +964,11 @@ class TargetTrackingCore(BatchedCore):
         return hit
 
     def _task_step(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
-                   altitude: F64, positions: F64, culprits: NDArray[np.bool_],
+                   power_w: F64, altitude: F64, positions: F64, culprits: NDArray[np.bool_],
                    contact: NDArray[np.bool_]) -> tuple[dict[str, F64], F64, dict[str, Any]]:
         cfg = self.cfg
         self.target = tt.step_target(cfg, self.target, rng, self.rl_dt)
-        terms = tt.reward_terms(cfg, self.target.position, end, seabed_end, power.mean(axis=-1))
+        terms = tt.reward_terms(cfg, self.target.position, end, seabed_end, power_w)
         reward = tt.reward(cfg, terms)
         self.metrics = tt.update_metrics(cfg, self.metrics, target_pos=self.target.position,
                                          power_w=power, altitude_m=altitude, positions=positions,

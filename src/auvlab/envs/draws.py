@@ -25,6 +25,10 @@ address in ``numpy.random._generator``, so the numbers are NumPy's by constructi
 made two such calls per environment. Should a NumPy build not export the symbol, the draws fall
 back to that per-environment loop (same numbers, slower; :data:`NORMAL_FILL_COMPILED` says which).
 
+Both take the generators as a list or as a :class:`RowGenerators`, which keeps each row's C
+addresses (looked up in Python, ~1.5 us a row) from one call to the next: a batch of
+environments hands the same generators to three draws every step.
+
 From :data:`PARALLEL_ROWS` active rows on, both run the rows on numba's threads: every row has
 its own generator, so the threads never share a state and the draws do not depend on the thread
 count. Unlike ``Generator.poisson`` neither takes the bit generators' locks: they must not run
@@ -35,6 +39,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -43,11 +48,16 @@ from numba import njit, prange, types
 from numba.extending import intrinsic
 from numpy.typing import NDArray
 
-__all__ = ["NORMAL_FILL_COMPILED", "PARALLEL_ROWS", "poisson_rows", "standard_normal_rows"]
+__all__ = ["COMPILED_NORMAL_ROWS", "NORMAL_FILL_COMPILED", "PARALLEL_ROWS", "RowGenerators",
+           "poisson_rows", "standard_normal_rows"]
 
 #: Active rows from which the draws run on numba's threads (below, one thread: a parallel
 #: launch costs more than a few rows of draws).
 PARALLEL_ROWS = 32
+#: Active rows from which :func:`standard_normal_rows` calls NumPy's fill function from compiled
+#: code; below, ``Generator.standard_normal`` row by row is cheaper (~3 us a row against ~12 us
+#: for the compiled call's dispatch and checks).
+COMPILED_NORMAL_ROWS = 4
 
 #: NumPy's switch from the multiplication method to PTRS.
 _MULT_MAX = 10.0
@@ -154,12 +164,14 @@ def _poisson_rows_parallel(fns, states, lam, active, out):  # type: ignore[no-un
             _poisson_row(fns, states, lam, out, e)
 
 
-def _pick(serial: Any, parallel: Any, states: NDArray[np.int64]) -> Any:
+def _pick(serial: Any, parallel: Any, gens: RowGenerators, rows: NDArray[np.int64]) -> Any:
     """The threaded kernel for :data:`PARALLEL_ROWS` or more rows with distinct generator states
     (two rows sharing a generator must draw one after the other, in row order, as NumPy's loop
     would), else the one-thread kernel."""
-    if states.size >= PARALLEL_ROWS:
-        s = np.sort(states)  # (np.unique hashes: ~5x slower for a few hundred rows)
+    if rows.size >= PARALLEL_ROWS:
+        if gens.distinct():
+            return parallel
+        s = np.sort(gens.state[rows])  # (np.unique hashes: ~5x slower for a few hundred rows)
         if (s[1:] != s[:-1]).all():
             return parallel
     return serial
@@ -185,12 +197,80 @@ def _next_double_address(bg: np.random.BitGenerator) -> int:
     return addr
 
 
-def poisson_rows(gens: list[np.random.Generator], lam: NDArray[np.float64],
+class RowGenerators(Sequence[np.random.Generator]):
+    """One generator per row, with the C addresses the compiled draws read.
+
+    Indexing, ``len`` and iteration behave as for the list of generators; assigning a row
+    (``rows[e] = g``) looks up that generator's addresses once. Holding the generators keeps the
+    addresses valid.
+
+    Args:
+        gens: the generators, row order.
+    """
+
+    def __init__(self, gens: Sequence[np.random.Generator]) -> None:
+        self._gens = list(gens)
+        n = len(self._gens)
+        #: ``next_double`` function, bit-generator state and ``bitgen_t`` addresses per row.
+        self.next_double = np.zeros(n, dtype=np.int64)
+        self.state = np.zeros(n, dtype=np.int64)
+        self.bitgen = np.zeros(n, dtype=np.int64)
+        self._distinct: bool | None = None
+        for e, g in enumerate(self._gens):
+            self._look_up(e, g)
+
+    def _look_up(self, e: int, g: np.random.Generator) -> None:
+        bg = g.bit_generator
+        self.next_double[e] = _next_double_address(bg)
+        c = bg.ctypes  # NumPy caches the ctypes view per bit generator
+        self.state[e] = c.state_address
+        self.bitgen[e] = c.bit_generator.value
+
+    def __len__(self) -> int:
+        return len(self._gens)
+
+    def __getitem__(self, e: Any) -> Any:
+        return self._gens[e]
+
+    def __iter__(self) -> Iterator[np.random.Generator]:
+        return iter(self._gens)
+
+    def __setitem__(self, e: int, g: np.random.Generator) -> None:
+        self._gens[e] = g
+        self._look_up(e, g)
+        self._distinct = None
+
+    def take(self, rows: NDArray[np.int64]) -> RowGenerators:
+        """The rows ``rows``, in that order (``self`` when that is every row in order)."""
+        n = len(self._gens)
+        if rows.size == n and (n == 1 or np.array_equal(rows, np.arange(n))):
+            return self
+        out = RowGenerators.__new__(RowGenerators)
+        out._gens = [self._gens[e] for e in rows]
+        out.next_double, out.state, out.bitgen = (self.next_double[rows], self.state[rows],
+                                                  self.bitgen[rows])
+        out._distinct = None
+        return out
+
+    def distinct(self) -> bool:
+        """Whether no two rows share a bit generator (cached until a row is assigned)."""
+        if self._distinct is None:
+            s = np.sort(self.state)
+            self._distinct = bool((s[1:] != s[:-1]).all())
+        return self._distinct
+
+
+def _rows_of(gens: Sequence[np.random.Generator]) -> RowGenerators:
+    return gens if isinstance(gens, RowGenerators) else RowGenerators(gens)
+
+
+def poisson_rows(gens: Sequence[np.random.Generator], lam: NDArray[np.float64],
                  active: NDArray[np.bool_]) -> NDArray[np.int64]:
     """Row ``e`` of the result is ``gens[e].poisson(lam[e])`` for active rows, 0 elsewhere.
 
     Args:
-        gens: one generator per row (each is advanced exactly as NumPy's draw would).
+        gens: one generator per row (each is advanced exactly as NumPy's draw would), a list
+            or a :class:`RowGenerators`.
         lam: (n_rows, ...) non-negative means.
         active: (n_rows,) rows that draw.
 
@@ -211,16 +291,11 @@ def poisson_rows(gens: list[np.random.Generator], lam: NDArray[np.float64],
         for e in rows:  # invalid: NumPy's own draw raises its error message
             out[e] = gens[e].poisson(lam[e])
         return out
-    fns = np.zeros(len(gens), dtype=np.int64)
-    states = np.zeros(len(gens), dtype=np.int64)
-    for e in rows:
-        bg = gens[e].bit_generator
-        fns[e] = _next_double_address(bg)
-        states[e] = bg.ctypes.state_address  # NumPy caches the ctypes view per bit generator
+    g = _rows_of(gens)
     flat = np.ascontiguousarray(lam.reshape(lam.shape[0], -1))
     res = out.reshape(flat.shape)
-    _pick(_poisson_rows_serial, _poisson_rows_parallel, states[rows])(
-        fns, states, flat, active, res)
+    _pick(_poisson_rows_serial, _poisson_rows_parallel, g, rows)(
+        g.next_double, g.state, flat, active, res)
     return out
 
 
@@ -277,12 +352,13 @@ def _normal_rows_parallel(fn, bitgens, base, row_bytes, n, active):  # type: ign
             _fill_normal(fn, bitgens[e], n, base + e * row_bytes)
 
 
-def standard_normal_rows(gens: list[np.random.Generator], out: NDArray[np.float64],
+def standard_normal_rows(gens: Sequence[np.random.Generator], out: NDArray[np.float64],
                          active: NDArray[np.bool_]) -> None:
     """Fill row ``e`` of ``out`` as ``gens[e].standard_normal(out=out[e])`` for active rows.
 
     Args:
-        gens: one generator per row (each is advanced exactly as NumPy's draw would).
+        gens: one generator per row (each is advanced exactly as NumPy's draw would), a list
+            or a :class:`RowGenerators`.
         out: (n_rows, m) C-contiguous float64, written in place (inactive rows untouched).
         active: (n_rows,) rows that draw.
     """
@@ -297,12 +373,10 @@ def standard_normal_rows(gens: list[np.random.Generator], out: NDArray[np.float6
     rows = np.flatnonzero(active)
     if not rows.size or not out.shape[1]:
         return
-    if not _NORMAL_FILL:
+    if not _NORMAL_FILL or rows.size < COMPILED_NORMAL_ROWS:
         for e in rows:
             gens[e].standard_normal(out=out[e])
         return
-    bitgens = np.zeros(len(gens), dtype=np.int64)
-    for e in rows:
-        bitgens[e] = gens[e].bit_generator.ctypes.bit_generator.value
-    kern = _pick(_normal_rows_serial, _normal_rows_parallel, bitgens[rows])
-    kern(_NORMAL_FILL, bitgens, out.ctypes.data, out.strides[0], out.shape[1], active)
+    g = _rows_of(gens)
+    kern = _pick(_normal_rows_serial, _normal_rows_parallel, g, rows)
+    kern(_NORMAL_FILL, g.bitgen, out.ctypes.data, out.strides[0], out.shape[1], active)

@@ -618,8 +618,8 @@ def _bounded_border(cfg: DataCollectionConfig, xy: NDArray[np.float64]) -> NDArr
     gradient back.
     """
     hi = np.array([cfg.area_x_m, cfg.area_y_m])
-    inside = np.clip(xy, 0.0, hi)
-    outside = np.any((xy < 0.0) | (xy > hi), axis=-1)
+    inside = np.minimum(np.maximum(xy, 0.0), hi)  # = np.clip(xy, 0, hi), NaN kept
+    outside = np.logical_or.reduce((xy < 0.0) | (xy > hi), axis=-1)
     return border_penalty(inside, (0.0, 0.0), hi, cfg.border_margin_m) - outside
 
 
@@ -637,9 +637,11 @@ def task_features(
     its FX flag and N_DO / 60 here).
     """
     fill = _target_fill(cfg, state.nodes, state.targets)
-    hover = np.where(state.hovering, 1.0, -1.0)
-    over = np.broadcast_to((2.0 * events.overflows / cfg.n_nodes - 1.0)[:, None], fill.shape)
-    return np.stack([2.0 * fill - 1.0, hover, over], axis=-1)
+    out = np.empty(fill.shape + (3,))  # filled column by column: no stack of three arrays
+    out[..., 0] = 2.0 * fill - 1.0
+    out[..., 1] = np.where(state.hovering, 1.0, -1.0)
+    out[..., 2] = (2.0 * events.overflows / cfg.n_nodes - 1.0)[:, None]
+    return out
 
 
 def init_metrics(n_envs: int, n_auvs: int) -> DataCollectionMetrics:

@@ -79,13 +79,15 @@ def danger_time(altitude_m: ArrayLike, dt_s: float, threshold_m: float) -> NDArr
         (...) seconds below the threshold.
     """
     alt = np.asarray(altitude_m, dtype=np.float64)
-    return dt_s * np.count_nonzero(alt < threshold_m, axis=-1).astype(np.float64)
+    below = np.add.reduce(alt < threshold_m, axis=-1, dtype=np.intp)  # = count_nonzero
+    return dt_s * below.astype(np.float64)
 
 
 def path_length(positions: ArrayLike) -> NDArray[np.float64]:
     """Length of a polyline: (..., K + 1, 3) positions [m] (start point first) -> (...) [m]."""
     p = np.asarray(positions, dtype=np.float64)
-    return np.linalg.norm(np.diff(p, axis=-2), axis=-1).sum(axis=-1)
+    seg = p[..., 1:, :] - p[..., :-1, :]  # = np.diff(p, axis=-2), and below = linalg.norm
+    return np.sqrt(np.add.reduce(seg * seg, axis=-1)).sum(axis=-1)
 
 
 def auv_contact(positions: ArrayLike, crash_distance_m: float) -> NDArray[np.bool_]:
@@ -99,9 +101,10 @@ def auv_contact(positions: ArrayLike, crash_distance_m: float) -> NDArray[np.boo
         (n_envs, n_auvs) bool.
     """
     p = np.asarray(positions, dtype=np.float64)
-    d = pairwise_distances(np.moveaxis(p, 2, 1))  # (n_envs, K, n, n)
-    d = np.where(np.eye(d.shape[-1], dtype=bool), np.inf, d)
-    return (d < crash_distance_m).any(axis=(1, 3))
+    near = pairwise_distances(p.swapaxes(1, 2)) < crash_distance_m  # (n_envs, K, n, n)
+    i = np.arange(near.shape[-1])
+    near[..., i, i] = False  # an AUV is not in contact with itself
+    return np.logical_or.reduce(near, axis=(1, 3))
 
 
 def update_common(

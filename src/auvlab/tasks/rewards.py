@@ -76,8 +76,8 @@ def border_penalty(
     lo = np.asarray(lower, dtype=np.float64)
     hi = np.asarray(upper, dtype=np.float64)
     b = np.minimum(p - lo, hi - p)
-    outside = np.any(b < 0.0, axis=-1)
-    return -np.maximum(margin_m - b, 0.0).sum(axis=-1) - outside.astype(np.float64)
+    outside = np.logical_or.reduce(b < 0.0, axis=-1)
+    return -np.add.reduce(np.maximum(margin_m - b, 0.0), axis=-1) - outside.astype(np.float64)
 
 
 def adjacency(positions: ArrayLike, comm_range_m: float) -> NDArray[np.float64]:

@@ -47,7 +47,8 @@ class UsblConfig(StrictModel):
 
 def usv_target(auv_pos: Array) -> Array:
     """Horizontal centroid of each environment's AUVs, (E, 2) [m], from (E, N, 3) positions."""
-    return np.asarray(auv_pos, dtype=np.float64)[..., :2].mean(axis=-2)
+    xy = np.asarray(auv_pos, dtype=np.float64)[..., :2]
+    return np.add.reduce(xy, axis=-2) / xy.shape[-2]  # = mean(axis=-2), without its wrapper
 
 
 def usv_step(usv_xy: Array, auv_pos: Array, dt: float, max_speed: float) -> Array:
@@ -64,7 +65,7 @@ def usv_step(usv_xy: Array, auv_pos: Array, dt: float, max_speed: float) -> Arra
     """
     u = np.asarray(usv_xy, dtype=np.float64)
     delta = usv_target(auv_pos) - u
-    dist = np.linalg.norm(delta, axis=-1, keepdims=True)
+    dist = np.sqrt(np.add.reduce(delta * delta, axis=-1, keepdims=True))  # = linalg.norm
     reach = max_speed * dt
     f = np.where(dist > reach, reach / np.maximum(dist, 1e-300), 1.0)
     return u + delta * f
