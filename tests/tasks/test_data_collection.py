@@ -306,3 +306,22 @@ def test_border_term_is_bounded_outside_the_area() -> None:
     corner = np.array([[[-900.0, 900.0, 30.0], [100.0, 100.0, 30.0]]])
     t = dc.reward_terms(CFG, new, ev, corner, np.full((1, 2), SEABED), np.zeros((1, 2)), corner)
     assert t["border"][0, 0] == -(2 * CFG.border_margin_m + 1)
+
+
+def test_select_targets_per_environment_as_alone() -> None:
+    """select_targets scores only the environments that retarget; each environment's choice must
+    be the one it makes alone, and the others keep their targets."""
+    cfg = dc.DataCollectionConfig(n_auvs=3, n_nodes=7)
+    rng = np.random.default_rng(4)
+    state, p = dc.reset(cfg, rng, 12, flat)
+    mask = rng.random((12, 3)) < 0.3
+    mask[5] = True
+    mask[7] = False
+    got = dc.select_targets(cfg, state.nodes, p, state.targets, mask)
+    for e in range(12):
+        one = dc.NodeField(state.nodes.positions[e:e + 1], state.nodes.rates[e:e + 1],
+                           state.nodes.buffers[e:e + 1])
+        alone = dc.select_targets(cfg, one, p[e:e + 1], state.targets[e:e + 1], mask[e:e + 1])
+        np.testing.assert_array_equal(got[e], alone[0])
+        np.testing.assert_array_equal(got[e][~mask[e]], state.targets[e][~mask[e]])
+    assert (got[mask] != state.targets[mask]).any()

@@ -57,3 +57,23 @@ def test_dt_over_an_episode() -> None:
 
     out = _run(10, 1.0, alt)
     assert out["dt_s"][0] == pytest.approx(13 * 0.05)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5])
+def test_auv_contact_equals_every_pair_at_every_substep(n: int) -> None:
+    """auv_contact checks each pair once; it must flag exactly the AUVs that a brute-force loop
+    over all ordered pairs and sub-steps flags (distances straddling the contact distance)."""
+    from auvlab.tasks.metrics import auv_contact
+
+    rng = np.random.default_rng(n)
+    pos = rng.uniform(0.0, 2.0 + 2.0 * n, (40, n, 6, 3))  # pairs near the 2 m contact distance
+    got = auv_contact(pos, 2.0)
+    want = np.zeros((40, n), dtype=bool)
+    for e in range(40):
+        for a in range(n):
+            for b in range(n):
+                d = np.sqrt(((pos[e, a] - pos[e, b]) ** 2).sum(-1))
+                want[e, a] |= a != b and bool((d < 2.0).any())
+    assert got.dtype == bool and got.shape == (40, n)
+    np.testing.assert_array_equal(got, want)
+    assert 0 < want.sum() < want.size or n == 1

@@ -49,6 +49,7 @@ from auvlab.tasks.placement import MAX_DRAWS, place_separated
 from auvlab.tasks.rewards import (
     border_penalty,
     depth_band_penalty,
+    distances,
     proximity_penalty,
     weighted_sum,
 )
@@ -357,16 +358,14 @@ def urgency(cfg: DataCollectionConfig, nodes: NodeField) -> NDArray[np.float64]:
 def node_distances(nodes: NodeField, auv_pos: ArrayLike) -> NDArray[np.float64]:
     """3-D distances AUV-node: auv_pos (n_envs, n_auvs, 3) -> (n_envs, n_auvs, n_nodes) [m]."""
     p = np.asarray(auv_pos, dtype=np.float64)
-    diff = p[:, :, None, :] - nodes.positions[:, None, :, :]
-    return np.sqrt(np.einsum("...k,...k->...", diff, diff))
+    return distances(p[:, :, None, :], nodes.positions[:, None, :, :])
 
 
 def _target_distance(
     nodes: NodeField, targets: NDArray[np.int64], p: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """3-D distance of each AUV to its own target: (n_envs, n_auvs) [m]."""
-    diff = p - nodes.positions[np.arange(p.shape[0])[:, None], targets]
-    return np.sqrt(np.einsum("...k,...k->...", diff, diff))
+    return distances(p, nodes.positions[np.arange(p.shape[0])[:, None], targets])
 
 
 def _target_fill(
@@ -407,19 +406,23 @@ def select_targets(
     """
     tgt = np.array(targets, dtype=np.int64, copy=True)
     mask = np.asarray(mask, dtype=bool)
-    if not mask.any():
+    rows = np.logical_or.reduce(mask, axis=-1).nonzero()[0]
+    if not rows.size:
         return tgt
-    score_all = urgency(cfg, nodes)[:, None, :] - cfg.target_distance_weight * node_distances(
-        nodes, auv_pos
+    # scores of the environments that choose only (a batch retargets a few per step)
+    sub = NodeField(nodes.positions[rows], nodes.rates[rows], nodes.buffers[rows])
+    score_all = urgency(cfg, sub)[:, None, :] - cfg.target_distance_weight * node_distances(
+        sub, np.asarray(auv_pos, dtype=np.float64)[rows]
     )
-    rows = np.arange(tgt.shape[0])
+    held, m = tgt[rows], mask[rows]
     for i in range(tgt.shape[1]):
-        if not mask[:, i].any():
+        if not m[:, i].any():
             continue
         score = score_all[:, i, :].copy()
-        np.put_along_axis(score, tgt, -np.inf, axis=-1)
+        np.put_along_axis(score, held, -np.inf, axis=-1)
         best = np.argmax(score, axis=-1)
-        tgt[rows, i] = np.where(mask[:, i], best, tgt[:, i])
+        held[:, i] = np.where(m[:, i], best, held[:, i])
+    tgt[rows] = held
     return tgt
 
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from auvlab.tasks.rewards import pairwise_distances
+from auvlab.tasks.rewards import distances
 
 __all__ = [
     "CommonMetrics",
@@ -101,10 +101,14 @@ def auv_contact(positions: ArrayLike, crash_distance_m: float) -> NDArray[np.boo
         (n_envs, n_auvs) bool.
     """
     p = np.asarray(positions, dtype=np.float64)
-    near = pairwise_distances(p.swapaxes(1, 2)) < crash_distance_m  # (n_envs, K, n, n)
-    i = np.arange(near.shape[-1])
-    near[..., i, i] = False  # an AUV is not in contact with itself
-    return np.logical_or.reduce(near, axis=(1, 3))
+    n = p.shape[1]
+    if n < 2:
+        return np.zeros(p.shape[:2], dtype=bool)
+    i, j = np.triu_indices(n, 1)  # each pair once: a quarter of the n x n work for 2 AUVs
+    near = np.logical_or.reduce(distances(p[:, i], p[:, j]) < crash_distance_m, axis=-1)
+    member = np.zeros((i.size, n), dtype=bool)  # pair -> its two AUVs
+    member[np.arange(i.size), i] = member[np.arange(i.size), j] = True
+    return near @ member  # boolean product: in contact in any of its pairs
 
 
 def update_common(

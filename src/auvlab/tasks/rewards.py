@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel
 
 __all__ = [
+    "distances",
     "pairwise_distances",
     "proximity_penalty",
     "depth_band_penalty",
@@ -25,11 +26,16 @@ __all__ = [
 ]
 
 
+def distances(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
+    """Euclidean distances ``|a - b|`` of broadcast point arrays: (..., 3) [m] -> (...) [m]."""
+    diff = np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)
+    return np.sqrt(np.einsum("...k,...k->...", diff, diff))
+
+
 def pairwise_distances(positions: ArrayLike) -> NDArray[np.float64]:
     """Euclidean distances between AUVs: (..., N, 3) [m] -> (..., N, N) [m], zero diagonal."""
     p = np.asarray(positions, dtype=np.float64)
-    diff = p[..., :, None, :] - p[..., None, :, :]
-    return np.sqrt(np.einsum("...k,...k->...", diff, diff))
+    return distances(p[..., :, None, :], p[..., None, :, :])
 
 
 def proximity_penalty(positions: ArrayLike, safe_distance_m: float) -> NDArray[np.float64]:
