@@ -77,3 +77,15 @@ def test_auv_contact_equals_every_pair_at_every_substep(n: int) -> None:
     assert got.dtype == bool and got.shape == (40, n)
     np.testing.assert_array_equal(got, want)
     assert 0 < want.sum() < want.size or n == 1
+
+
+def test_path_length_is_the_sum_of_segment_norms_bit_for_bit() -> None:
+    """path_length's column arithmetic must give linalg.norm's numbers exactly (the metrics of
+    earlier runs stay reproducible)."""
+    from auvlab.tasks.metrics import path_length
+
+    rng = np.random.default_rng(3)
+    for shape in ((1, 2, 21, 3), (64, 3, 21, 3), (5, 2, 3)):
+        p = rng.standard_normal(shape) * 10.0 ** rng.uniform(-3, 3, shape)
+        want = np.linalg.norm(np.diff(p, axis=-2), axis=-1).sum(axis=-1)
+        np.testing.assert_array_equal(path_length(p), want)

@@ -86,8 +86,11 @@ def danger_time(altitude_m: ArrayLike, dt_s: float, threshold_m: float) -> NDArr
 def path_length(positions: ArrayLike) -> NDArray[np.float64]:
     """Length of a polyline: (..., K + 1, 3) positions [m] (start point first) -> (...) [m]."""
     p = np.asarray(positions, dtype=np.float64)
-    seg = p[..., 1:, :] - p[..., :-1, :]  # = np.diff(p, axis=-2), and below = linalg.norm
-    return np.sqrt(np.add.reduce(seg * seg, axis=-1)).sum(axis=-1)
+    seg = p[..., 1:, :] - p[..., :-1, :]  # = np.diff(p, axis=-2)
+    sq = seg * seg
+    # = linalg.norm(seg, axis=-1): its add.reduce over the 3 components sums (x + y) + z, as
+    # here, where the column adds are ~10x faster than a reduction along a length-3 axis
+    return np.sqrt((sq[..., 0] + sq[..., 1]) + sq[..., 2]).sum(axis=-1)
 
 
 def auv_contact(positions: ArrayLike, crash_distance_m: float) -> NDArray[np.bool_]:
@@ -102,13 +105,16 @@ def auv_contact(positions: ArrayLike, crash_distance_m: float) -> NDArray[np.boo
     """
     p = np.asarray(positions, dtype=np.float64)
     n = p.shape[1]
-    if n < 2:
-        return np.zeros(p.shape[:2], dtype=bool)
-    i, j = np.triu_indices(n, 1)  # each pair once: a quarter of the n x n work for 2 AUVs
-    near = np.logical_or.reduce(distances(p[:, i], p[:, j]) < crash_distance_m, axis=-1)
-    member = np.zeros((i.size, n), dtype=bool)  # pair -> its two AUVs
-    member[np.arange(i.size), i] = member[np.arange(i.size), j] = True
-    return near @ member  # boolean product: in contact in any of its pairs
+    hit = np.zeros(p.shape[:2], dtype=bool)
+    # each pair once (a quarter of the n x n work for 2 AUVs): AUV a against the AUVs after it,
+    # sliced views (fancy-indexed pair copies made the subtraction ~15x slower at 1024 envs in
+    # a micro-benchmark)
+    for a in range(n - 1):
+        near = np.logical_or.reduce(
+            distances(p[:, a:a + 1], p[:, a + 1:]) < crash_distance_m, axis=-1)  # (E, n-a-1)
+        hit[:, a] |= np.logical_or.reduce(near, axis=-1)
+        hit[:, a + 1:] |= near
+    return hit
 
 
 def update_common(
