@@ -50,8 +50,12 @@ def test_ptrs_range_bit_identical() -> None:
 
 def test_invalid_lam_raises_numpys_error() -> None:
     gens, _ = _pair(2)
-    with pytest.raises(ValueError, match="lam"):
-        poisson_rows(gens, np.array([[1.0], [-1.0]]), np.ones(2, dtype=bool))
+    for bad in (-1.0, np.nan, 1e300):
+        with pytest.raises(ValueError, match="lam"):
+            poisson_rows(gens, np.array([[1.0], [bad]]), np.ones(2, dtype=bool))
+    # an inactive row draws nothing, so its means are not checked
+    got = poisson_rows(gens, np.array([[1.0], [np.nan]]), np.array([True, False]))
+    assert got[1, 0] == 0
 
 
 def test_other_bit_generators_and_shapes() -> None:

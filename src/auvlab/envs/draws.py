@@ -142,6 +142,17 @@ def _poisson(fn: int, st: int, lam: float) -> int:
             return k
 
 
+@njit(cache=True)
+def _valid_lam(lam, active):  # type: ignore[no-untyped-def]
+    """Whether every active row's means lie in NumPy's accepted [0, _LAM_MAX] (NaN does not)."""
+    for e in range(lam.shape[0]):
+        if active[e]:
+            for i in range(lam.shape[1]):
+                if not (lam[e, i] >= 0.0 and lam[e, i] <= _LAM_MAX):
+                    return False
+    return True
+
+
 @njit(cache=True, error_model="numpy")
 def _poisson_row(fns, states, lam, out, e):  # type: ignore[no-untyped-def]
     for i in range(lam.shape[1]):
@@ -283,16 +294,15 @@ def poisson_rows(gens: Sequence[np.random.Generator], lam: NDArray[np.float64],
         raise ValueError(f"poisson_rows: {len(gens)} generators, active {active.shape} and lam "
                          f"{lam.shape} must agree on the row axis")
     out = np.zeros(lam.shape, dtype=np.int64)
-    rows = np.flatnonzero(active)
+    rows = active.nonzero()[0]
     if not rows.size:
         return out
-    drawn = lam[rows]
-    if not ((drawn >= 0.0) & (drawn <= _LAM_MAX)).all():
+    flat = np.ascontiguousarray(lam.reshape(lam.shape[0], -1))
+    if not _valid_lam(flat, active):
         for e in rows:  # invalid: NumPy's own draw raises its error message
             out[e] = gens[e].poisson(lam[e])
         return out
     g = _rows_of(gens)
-    flat = np.ascontiguousarray(lam.reshape(lam.shape[0], -1))
     res = out.reshape(flat.shape)
     _pick(_poisson_rows_serial, _poisson_rows_parallel, g, rows)(
         g.next_double, g.state, flat, active, res)
@@ -370,7 +380,7 @@ def standard_normal_rows(gens: Sequence[np.random.Generator], out: NDArray[np.fl
                          "must agree on the row axis")
     if not out.flags.writeable:  # the compiled fill writes through a pointer: check here
         raise ValueError("standard_normal_rows: output array is read-only")
-    rows = np.flatnonzero(active)
+    rows = active.nonzero()[0]
     if not rows.size or not out.shape[1]:
         return
     if not _NORMAL_FILL or rows.size < COMPILED_NORMAL_ROWS:
