@@ -191,3 +191,20 @@ def test_pack_layout() -> None:
     assert np.array_equal(row, w.k)
     row = sea.packed[K.HEADER + K.ROW_W * n: K.HEADER + (K.ROW_W + 1) * n]
     assert np.array_equal(row, w.omega)
+
+
+def test_few_points_run_serially_with_the_same_bits() -> None:
+    """Below SERIAL_BELOW points water_velocity_batch runs on one thread; each point's velocity
+    must be the same bits either way (an environment's reset queries its few AUVs)."""
+    from auvlab.sim.sea.kernels import water_velocity_batch
+    from auvlab.sim.vehicle.remus100 import SERIAL_BELOW
+
+    sea = _sheared_sea(3)
+    rng = np.random.default_rng(7)
+    n = 4 * SERIAL_BELOW
+    pos = np.column_stack([rng.uniform(0, 200, n), rng.uniform(0, 200, n),
+                           rng.uniform(0.0, 50.0, n)])
+    many = water_velocity_batch(sea.packed, pos, 12.5)  # threaded
+    few = np.concatenate([water_velocity_batch(sea.packed, np.ascontiguousarray(pos[i:i + 3]), 12.5)
+                          for i in range(0, len(pos), 3)])  # serial, 3 points at a time
+    np.testing.assert_array_equal(few, many)

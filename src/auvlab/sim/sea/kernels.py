@@ -2,7 +2,8 @@
 
 Other modules call :func:`water_velocity_point` inside their own fused ``@njit`` kernels (one
 vehicle sub-step), so it takes only scalars and one packed float64 array, allocates nothing and
-is cached. :func:`water_velocity_batch` is the same sum over a batch of points (``prange``).
+is cached. :func:`water_velocity_batch` is the same sum over a batch of points (``prange``
+from ``SERIAL_BELOW`` points on).
 Both equal the numpy path :meth:`auvlab.sim.sea.waves.WaveField.velocity` plus
 :meth:`auvlab.sim.sea.currents.SteadyCurrent.velocity` to 1e-12 m/s for t <= 100 s and to
 1e-11 m/s at t = 1000 s (phases of ~2e3 rad carry ~2e-13 rad of float64 rounding in any path).
@@ -43,6 +44,7 @@ import numpy as np
 from numba import njit, prange
 
 from auvlab.sim.polytrig import cos_poly, exp_pm_poly
+from auvlab.sim.vehicle.remus100 import SERIAL_BELOW
 
 __all__ = [
     "HEADER",
@@ -195,5 +197,14 @@ def water_velocity_batch(sea: np.ndarray, pos: np.ndarray, t: float) -> np.ndarr
         (B, 3) NED water velocity [m/s].
     """
     out = np.empty((pos.shape[0], 3), dtype=np.float64)
-    water_velocity_batch_into(sea, pos, t, out)
+    if pos.shape[0] >= SERIAL_BELOW:
+        water_velocity_batch_into(sea, pos, t, out)
+        return out
+    # a few points (an environment's AUVs at a reset): one thread, as the vehicle kernels do; a
+    # parallel launch costs more than the sum, and far more when other processes hold the cores
+    for b in range(pos.shape[0]):
+        vn, ve, vd = water_velocity_point(sea, pos[b, 0], pos[b, 1], pos[b, 2], t)
+        out[b, 0] = vn
+        out[b, 1] = ve
+        out[b, 2] = vd
     return out

@@ -199,6 +199,28 @@ def _bin_energy(cfg: WaveConfig, edges: Array) -> Array:
     return (0.5 * (hi - lo)[:, 0]) * (s @ w)
 
 
+@functools.lru_cache(maxsize=32)
+def _bins(cfg: WaveConfig) -> tuple[Array, Array, Array]:
+    """The parts of a sea that do not depend on the draw, computed once per configuration
+    (the bin energies' quadrature is ~40% of building a sea, at every episode reset).
+
+    Returns:
+        Read-only ``edges`` (n_freq + 1,) [Hz], direction-bin centres ``theta`` (n_dir,) [rad]
+        and the amplitudes before any scale, sqrt(2 E_i w_j) (n_freq, n_dir) [m].
+    """
+    edges = np.linspace(cfg.f_min, cfg.f_max, cfg.n_freq + 1)
+    energy = _bin_energy(cfg, edges)  # (nf,) m^2
+    theta0 = np.deg2rad(cfg.mean_direction_deg)
+    dth = np.pi / cfg.n_dir
+    theta = theta0 - np.pi / 2 + (np.arange(cfg.n_dir) + 0.5) * dth
+    wdir = spreading(theta, theta0) * dth
+    wdir = wdir / wdir.sum()
+    amp_unit = np.sqrt(2.0 * energy[:, None] * wdir[None, :])
+    for a in (edges, theta, amp_unit):
+        a.setflags(write=False)
+    return edges, theta, amp_unit
+
+
 @dataclass(frozen=True, slots=True)
 class WaveField:
     """A realised sea: ``n`` plane-wave components over a flat bottom at depth ``h``.
@@ -342,20 +364,14 @@ def make_wave_field(
     if rng is None:
         raise ConfigError("sea.waves.seed", "pass a np.random.Generator or set a fixed seed")
     nf, nd = cfg.n_freq, cfg.n_dir
-    edges = np.linspace(cfg.f_min, cfg.f_max, nf + 1)
-    energy = _bin_energy(cfg, edges)  # (nf,) m^2
-    theta0 = np.deg2rad(cfg.mean_direction_deg)
-    dth = np.pi / nd
-    theta = theta0 - np.pi / 2 + (np.arange(nd) + 0.5) * dth
-    wdir = spreading(theta, theta0) * dth
-    wdir = wdir / wdir.sum()
+    edges, theta, amp_unit = _bins(cfg)
     phase = rng.uniform(0.0, 2.0 * np.pi, size=(nf, nd))
     if cfg.jitter:
         u = rng.uniform(0.0, 1.0, size=(nf, nd))
     else:
         u = np.full((nf, nd), 0.5)
     freq = edges[:-1, None] + u * (edges[1] - edges[0])
-    amp = np.sqrt(2.0 * energy[:, None] * wdir[None, :]) * scale
+    amp = amp_unit * scale
     omega = 2.0 * np.pi * freq
     k = solve_dispersion(omega, h, cfg.g)
     th = np.broadcast_to(theta[None, :], (nf, nd))
