@@ -224,3 +224,43 @@ def test_row_generators_cache_follows_assignment() -> None:
     got = np.zeros((len(pick), 3))
     standard_normal_rows(sub, got, np.ones(len(pick), dtype=bool))
     np.testing.assert_array_equal(got, np.stack([ref[e].standard_normal(3) for e in pick]))
+
+
+def test_row_generators_take_keeps_the_given_order() -> None:
+    """take(permutation) is a new object whose rows (and addresses) follow the permutation; only
+    every row in order returns the object itself."""
+    from auvlab.envs.draws import RowGenerators, standard_normal_rows
+
+    n = 9
+    gens = [np.random.default_rng(300 + e) for e in range(n)]
+    rows = RowGenerators(gens)
+    perm = np.random.default_rng(0).permutation(n)
+    sub = rows.take(perm)
+    assert sub is not rows and list(sub) == [gens[e] for e in perm]
+    np.testing.assert_array_equal(sub.state, rows.state[perm])
+    got = np.zeros((n, 4))
+    standard_normal_rows(sub, got, np.ones(n, dtype=bool))
+    ref = [np.random.default_rng(300 + e) for e in range(n)]
+    np.testing.assert_array_equal(got, np.stack([ref[e].standard_normal(4) for e in perm]))
+
+
+def test_row_generators_copy_and_pickle_draw_from_their_own_generators() -> None:
+    """A copy (or an unpickled object) must look up its own generators' addresses: drawing from
+    it leaves the original's generators untouched, and both then draw the same numbers."""
+    import copy
+    import pickle
+
+    from auvlab.envs.draws import PARALLEL_ROWS, RowGenerators, standard_normal_rows
+
+    n = PARALLEL_ROWS + 2  # the threaded kernels too
+    for clone in (copy.deepcopy, lambda r: pickle.loads(pickle.dumps(r))):
+        rows = RowGenerators([np.random.default_rng(400 + e) for e in range(n)])
+        twin = clone(rows)
+        assert not np.intersect1d(twin.state, rows.state).size
+        a, b = np.zeros((n, 5)), np.zeros((n, 5))
+        standard_normal_rows(twin, a, np.ones(n, dtype=bool))
+        standard_normal_rows(rows, b, np.ones(n, dtype=bool))
+        np.testing.assert_array_equal(a, b)
+        lam = np.full((n, 3), 3.0)
+        np.testing.assert_array_equal(poisson_rows(twin, lam, np.ones(n, dtype=bool)),
+                                      poisson_rows(rows, lam, np.ones(n, dtype=bool)))

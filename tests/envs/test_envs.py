@@ -308,3 +308,20 @@ def test_threaded_draws_give_the_one_thread_episode(monkeypatch: pytest.MonkeyPa
     monkeypatch.setattr(draws, "PARALLEL_ROWS", 10**9)
     for x, y in zip(threaded, episode(), strict=True):
         np.testing.assert_array_equal(x, y)
+
+
+def test_copied_vector_env_and_assigned_generator_list_step_alike() -> None:
+    """A deep copy of a VectorEnv steps exactly as the original (each on its own generators), and
+    a core accepts a plain list of generators (wrapped, so the compiled draws still find them)."""
+    import copy
+
+    from auvlab.envs.vector import DataCollectionVectorEnv
+
+    env = DataCollectionVectorEnv(num_envs=40, sea="es", n_auvs=2)
+    env.reset(seed=3)
+    twin = copy.deepcopy(env)
+    a = np.random.default_rng(0).uniform(-1, 1, env.action_space.shape)
+    np.testing.assert_array_equal(twin.step(a)[0], env.step(a)[0])
+    np.testing.assert_array_equal(twin.step(a)[0], env.step(a)[0])
+    env.core.rngs = [copy.deepcopy(g) for g in twin.core.rngs]
+    np.testing.assert_array_equal(env.step(a)[0], twin.step(a)[0])

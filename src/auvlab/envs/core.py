@@ -34,6 +34,7 @@ draws per environment.)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, fields, is_dataclass, replace
 from typing import Any, ClassVar
 
@@ -251,7 +252,7 @@ class BatchedCore:
         self._seabed_bounds = seabed_bounds(self.bathy.depth, self.bathy.dx, self.bathy.dy)
         #: "numba" (the compiled assembly) or "numpy" (its reference, for tests)
         self.observation_backend = "numba"
-        self.rngs = RowGenerators([np.random.default_rng(0)] * self.n_envs)
+        self.rngs = [np.random.default_rng(0)] * self.n_envs
         self.record_env: int | None = 0 if self.n_envs == 1 else None
         self._alloc()
 
@@ -297,6 +298,16 @@ class BatchedCore:
         self.log_alt = np.zeros((B, K))
         self.vw_obs = np.zeros((B, 3))  # measured NED water velocity for the observation
         self._rec: dict[str, list[Any]] = {}
+
+    @property
+    def rngs(self) -> RowGenerators:
+        """Each environment's generator, row order (assign a list or a :class:`RowGenerators`;
+        the compiled draws read the C addresses it keeps)."""
+        return self._rngs
+
+    @rngs.setter
+    def rngs(self, gens: Sequence[np.random.Generator]) -> None:
+        self._rngs = gens if isinstance(gens, RowGenerators) else RowGenerators(gens)
 
     @property
     def positions(self) -> F64:

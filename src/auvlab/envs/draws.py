@@ -213,7 +213,7 @@ class RowGenerators(Sequence[np.random.Generator]):
 
     Indexing, ``len`` and iteration behave as for the list of generators; assigning a row
     (``rows[e] = g``) looks up that generator's addresses once. Holding the generators keeps the
-    addresses valid.
+    addresses valid; a copy or an unpickled object looks them up again for its own generators.
 
     Args:
         gens: the generators, row order.
@@ -236,6 +236,10 @@ class RowGenerators(Sequence[np.random.Generator]):
         c = bg.ctypes  # NumPy caches the ctypes view per bit generator
         self.state[e] = c.state_address
         self.bitgen[e] = c.bit_generator.value
+
+    def __reduce__(self) -> tuple[type[RowGenerators], tuple[list[np.random.Generator]]]:
+        # copy/pickle the generators, never the addresses (they would point at the originals')
+        return RowGenerators, (self._gens,)
 
     def __len__(self) -> int:
         return len(self._gens)
