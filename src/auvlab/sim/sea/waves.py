@@ -202,7 +202,7 @@ def _bin_energy(cfg: WaveConfig, edges: Array) -> Array:
 @functools.lru_cache(maxsize=32)
 def _bins(cfg: WaveConfig) -> tuple[Array, Array, Array]:
     """The parts of a sea that do not depend on the draw, computed once per configuration
-    (the bin energies' quadrature is ~40% of building a sea, at every episode reset).
+    (the bin energies' quadrature was ~30% of drawing a wave field, at every episode reset).
 
     Returns:
         Read-only ``edges`` (n_freq + 1,) [Hz], direction-bin centres ``theta`` (n_dir,) [rad]
