@@ -36,3 +36,41 @@ def test_weighted_sum_rejects_mismatched_terms() -> None:
     w = RewardWeights()
     with pytest.raises(KeyError, match="do not match"):
         weighted_sum({"waypoint": np.zeros(2)}, w)
+
+
+def test_clip_and_norm_give_numpys_bits() -> None:
+    """The wrapper-free clip and norm must equal np.clip and np.linalg.norm bit for bit,
+    signed zeros, NaN and infinities included (the tasks' numbers depend on it)."""
+    from auvlab.tasks.rewards import clip, norm
+
+    rng = np.random.default_rng(5)
+    special = np.array([-0.0, 0.0, np.nan, np.inf, -np.inf, 1.0, -1.0, 2.0])
+    x = np.concatenate([special, rng.standard_normal(200)])
+    for lo, hi in ((-0.0, 0.0), (0.0, 1.0), (-1.0, 2.0), (-0.0, np.inf)):
+        assert clip(x, lo, hi).tobytes() == np.clip(x, lo, hi).tobytes()
+    xy = rng.uniform(-5.0, 15.0, (50, 2))
+    hi = np.array([10.0, 8.0])
+    assert clip(xy, 0.0, hi).tobytes() == np.clip(xy, 0.0, hi).tobytes()
+    for k in range(1, 9):
+        for shape in ((k,), (300, k), (2, 3, 7, k)):
+            v = rng.standard_normal(shape) * 10.0 ** rng.uniform(-4, 4, shape)
+            assert norm(v).tobytes() == np.linalg.norm(v, axis=-1).tobytes()
+
+
+def test_is_connected_agrees_with_the_algebraic_connectivity() -> None:
+    """The reachability test must give algebraic_connectivity > 1e-9 for random graphs and for
+    the hardest connected case, a chain (the smallest lambda_2 for its size)."""
+    from auvlab.tasks.rewards import algebraic_connectivity, is_connected
+
+    rng = np.random.default_rng(9)
+    for n in range(2, 17):
+        for scale in (40.0, 120.0, 400.0):
+            p = rng.uniform(0.0, scale, (300, n, 3))
+            np.testing.assert_array_equal(is_connected(p, 60.0),
+                                          algebraic_connectivity(p, 60.0) > 1e-9)
+        chain = np.zeros((2, n, 3))
+        chain[0, :, 0] = 59.0 * rng.permutation(n)  # connected only through every link
+        chain[1, :, 0] = 61.0 * rng.permutation(n)  # no link at all
+        np.testing.assert_array_equal(is_connected(chain, 60.0), [True, False])
+        assert algebraic_connectivity(chain, 60.0)[0] > 1e-3
+    assert is_connected(np.zeros((3, 1, 3)), 60.0).all()  # one AUV: connected

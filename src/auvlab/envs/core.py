@@ -75,6 +75,7 @@ from auvlab.tasks import observation as ob
 from auvlab.tasks import target_tracking as tt
 from auvlab.tasks.energy import drag_fit_power, shaft_power_from_torque
 from auvlab.tasks.metrics import auv_contact
+from auvlab.tasks.rewards import clip, norm
 from auvlab.viz.record import EpisodeRecord
 
 __all__ = ["StepResult", "BatchedCore", "DataCollectionCore", "TargetTrackingCore", "CORES"]
@@ -388,9 +389,8 @@ class BatchedCore:
     # ------------------------------------------------------------------ step
     def references(self, action: F64, hovering: NDArray[np.bool_]) -> F64:
         """(B, N_REF) references from (n_envs, n_auvs, 3) actions; station hold where hovering."""
-        # = np.clip(a, -1, 1), without its wrapper: NaN kept, +-inf to +-1 (as nan_to_num, clip)
-        a = np.minimum(np.maximum(np.asarray(action, dtype=np.float64).reshape(-1, 3), -1.0), 1.0)
-        a[np.isnan(a)] = 0.0
+        a = clip(np.asarray(action, dtype=np.float64).reshape(-1, 3), -1.0, 1.0)
+        a[np.isnan(a)] = 0.0  # clip keeps NaN; +-inf are clipped to +-1 (as nan_to_num then clip)
         s = self.opts.action
         ref = np.zeros((a.shape[0], cb.N_REF))
         ref[:, cb.REF_THETA] = a[:, 0] * s.pitch_max_rad
@@ -984,7 +984,7 @@ class TargetTrackingCore(BatchedCore):
         self.metrics = tt.update_metrics(cfg, self.metrics, target_pos=self.target.position,
                                          power_w=power, altitude_m=altitude, positions=positions,
                                          contact=contact)
-        d = np.linalg.norm(end - self.target.position[:, None, :], axis=-1)
+        d = norm(end - self.target.position[:, None, :])
         info = {"target_distance_m": d, "target": self.target.position.copy()}
         return terms, reward, info
 

@@ -48,6 +48,7 @@ from auvlab.tasks.metrics import (
 from auvlab.tasks.placement import MAX_DRAWS, place_separated
 from auvlab.tasks.rewards import (
     border_penalty,
+    clip,
     depth_band_penalty,
     distances,
     proximity_penalty,
@@ -621,7 +622,7 @@ def _bounded_border(cfg: DataCollectionConfig, xy: NDArray[np.float64]) -> NDArr
     gradient back.
     """
     hi = np.array([cfg.area_x_m, cfg.area_y_m])
-    inside = np.minimum(np.maximum(xy, 0.0), hi)  # = np.clip(xy, 0, hi), NaN kept
+    inside = clip(xy, 0.0, hi)
     outside = np.logical_or.reduce((xy < 0.0) | (xy > hi), axis=-1)
     return border_penalty(inside, (0.0, 0.0), hi, cfg.border_margin_m) - outside
 

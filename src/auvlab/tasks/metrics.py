@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from auvlab.tasks.rewards import distances
+from auvlab.tasks.rewards import distances, norm
 
 __all__ = [
     "CommonMetrics",
@@ -86,11 +86,7 @@ def danger_time(altitude_m: ArrayLike, dt_s: float, threshold_m: float) -> NDArr
 def path_length(positions: ArrayLike) -> NDArray[np.float64]:
     """Length of a polyline: (..., K + 1, 3) positions [m] (start point first) -> (...) [m]."""
     p = np.asarray(positions, dtype=np.float64)
-    seg = p[..., 1:, :] - p[..., :-1, :]  # = np.diff(p, axis=-2)
-    sq = seg * seg
-    # = linalg.norm(seg, axis=-1): its add.reduce over the 3 components sums (x + y) + z, as
-    # here, where the column adds are ~10x faster than a reduction along a length-3 axis
-    return np.sqrt((sq[..., 0] + sq[..., 1]) + sq[..., 2]).sum(axis=-1)
+    return norm(p[..., 1:, :] - p[..., :-1, :]).sum(axis=-1)  # segments: np.diff(p, axis=-2)
 
 
 def auv_contact(positions: ArrayLike, crash_distance_m: float) -> NDArray[np.bool_]:

@@ -15,6 +15,8 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel
 
 __all__ = [
+    "clip",
+    "norm",
     "distances",
     "pairwise_distances",
     "proximity_penalty",
@@ -22,8 +24,33 @@ __all__ = [
     "border_penalty",
     "adjacency",
     "algebraic_connectivity",
+    "is_connected",
     "weighted_sum",
 ]
+
+
+def clip(x: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> NDArray[np.float64]:
+    """``np.clip(x, lo, hi)`` bit for bit for floats (NaN kept, and on a tie the same signed
+    zero), without its Python wrapper: ``minimum(hi, maximum(lo, x))`` in that operand order."""
+    return np.minimum(hi, np.maximum(lo, x))
+
+
+def norm(v: ArrayLike) -> NDArray[np.float64]:
+    """Euclidean norm over the last axis, (..., k) -> (...): ``np.linalg.norm(v, axis=-1)``
+    bit for bit, without its Python wrapper.
+
+    linalg.norm takes the square root of ``add.reduce(v * v, axis=-1)``, which for k <= 3 adds
+    the squares in order, (x + y) + z; written as column adds here, ~10x faster for a big batch
+    than the reduction along a short axis. Longer axes use the reduction itself.
+    """
+    sq = np.asarray(v, dtype=np.float64) ** 2
+    k = sq.shape[-1]
+    if k > 3:
+        return np.sqrt(np.add.reduce(sq, axis=-1))
+    total = sq[..., 0]
+    for i in range(1, k):
+        total = total + sq[..., i]
+    return np.sqrt(total)
 
 
 def distances(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
@@ -106,6 +133,22 @@ def algebraic_connectivity(positions: ArrayLike, comm_range_m: float) -> NDArray
     lap = np.eye(n) * a.sum(axis=-1)[..., None] - a
     lam = np.linalg.eigvalsh(lap)[..., 1]
     return np.maximum(lam, 0.0)  # eigvalsh returns ~-1e-16 for a disconnected graph
+
+
+def is_connected(positions: ArrayLike, comm_range_m: float) -> NDArray[np.bool_]:
+    """Whether each communication graph (:func:`adjacency`) is connected: (..., N, 3) -> (...).
+
+    Reachability by repeated boolean squaring of I + A, without an eigensolver. The same answer as
+    ``algebraic_connectivity(...) > 1e-9``: a connected graph's lambda_2 is at least
+    4 / (N diam) >= 4 / N^2 (Mohar 1991), 0.0156 for N = 16, and a disconnected one's is 0 up to
+    the eigensolver's ~1e-15 rounding.
+    """
+    reach = adjacency(positions, comm_range_m) > 0.0
+    n = reach.shape[-1]
+    reach |= np.eye(n, dtype=bool)
+    for _ in range(max(n - 2, 0).bit_length()):  # paths of up to 2^k >= n - 1 hops
+        reach = reach @ reach
+    return np.logical_and.reduce(reach, axis=(-2, -1))
 
 
 def weighted_sum(terms: Mapping[str, ArrayLike], weights: BaseModel) -> NDArray[np.float64]:

@@ -45,7 +45,10 @@ from auvlab.tasks.observation import to_body
 from auvlab.tasks.placement import place_separated
 from auvlab.tasks.rewards import (
     algebraic_connectivity,
+    clip,
     depth_band_penalty,
+    is_connected,
+    norm,
     pairwise_distances,
     proximity_penalty,
     weighted_sum,
@@ -246,14 +249,21 @@ def _draw_manoeuvre(
     return w, v, z, t
 
 
+def _unit(angle: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(cos a, sin a) on a new last axis (= np.stack([cos, sin], -1), without its wrapper)."""
+    out = np.empty(np.shape(angle) + (2,))
+    out[..., 0] = np.cos(angle)
+    out[..., 1] = np.sin(angle)
+    return out
+
+
 def obstacle_surface_distance(
     cfg: TargetTrackingConfig, xy: ArrayLike
 ) -> NDArray[np.float64]:
     """Horizontal distance to each obstacle's surface (< 0 inside): (..., 2) -> (..., M) [m]."""
     obs = cfg.obstacle_array()
     p = np.asarray(xy, dtype=np.float64)
-    d = np.linalg.norm(p[..., None, :] - obs[:, :2], axis=-1)
-    return d - obs[:, 2]
+    return norm(p[..., None, :] - obs[:, :2]) - obs[:, 2]
 
 
 def _clear_of_obstacles(cfg: TargetTrackingConfig, xy: NDArray, gap: float) -> NDArray[np.bool_]:
@@ -304,7 +314,7 @@ def _avoidance_heading(
         c = obs[k, :2]
         away = xy - c
         ang_away = np.arctan2(away[:, 1], away[:, 0])
-        h = np.stack([np.cos(heading), np.sin(heading)], -1)
+        h = _unit(heading)
         closing = np.einsum("ni,ni->n", h, -away) > 0.0
         near_obs = (s[np.arange(len(k)), k] < cfg.target_obstacle_margin_m) & closing
         # tangent on the side the target already turns towards
@@ -327,13 +337,13 @@ def _project_free(
         obs = cfg.obstacle_array()
         for c in obs:
             d = out - c[:2]
-            r = np.linalg.norm(d, axis=-1)
+            r = norm(d)
             need = c[2] + cfg.target_obstacle_clearance_m
             inside = r < need
             safe_r = np.where(r > 0.0, r, 1.0)
             d = np.where((r > 0.0)[:, None], d, np.array([1.0, 0.0]))
             out = np.where(inside[:, None], c[:2] + d / safe_r[:, None] * need, out)
-    return np.clip(out, 0.0, [cfg.region_x_m, cfg.region_y_m])
+    return clip(out, 0.0, np.array([cfg.region_x_m, cfg.region_y_m]))
 
 
 def step_target(
@@ -355,13 +365,13 @@ def step_target(
     xy = state.position[:, :2]
     avoid, desired = _avoidance_heading(cfg, xy, state.heading)
     w_max = cfg.target_turn_rate_max_rps
-    w_avoid = np.clip(cfg.target_avoid_gain * ssa(desired - state.heading), -w_max, w_max)
+    w_avoid = clip(cfg.target_avoid_gain * ssa(desired - state.heading), -w_max, w_max)
     w = np.where(avoid, w_avoid, turn)
     heading = ssa(state.heading + w * dt_s)
     step = speed * dt_s
-    xy_new = xy + step[:, None] * np.stack([np.cos(heading), np.sin(heading)], -1)
+    xy_new = xy + step[:, None] * _unit(heading)
     xy_new = _project_free(cfg, xy_new)
-    dz = np.clip(
+    dz = clip(
         depth_goal - state.position[:, 2],
         -cfg.target_vertical_speed_mps * dt_s,
         cfg.target_vertical_speed_mps * dt_s,
@@ -394,7 +404,7 @@ def sample_start_positions(
     def draw() -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         u = rng.random((2, n_envs))
         r, a = lo + (hi - lo) * u[0], 2.0 * np.pi * u[1]
-        cand = tp[:, :2] + r[:, None] * np.stack([np.cos(a), np.sin(a)], -1)
+        cand = tp[:, :2] + r[:, None] * _unit(a)
         ok = _clear_of_obstacles(cfg, cand, cfg.obstacle_clearance_m)
         ok &= np.all((cand >= 0.0) & (cand <= region), axis=-1)
         return cand, ok
@@ -465,7 +475,7 @@ def reward_terms(
     p = np.asarray(auv_pos, dtype=np.float64)
     t = np.asarray(target_pos, dtype=np.float64)
     seabed = np.asarray(seabed_depth_m, dtype=np.float64)
-    d_t = np.linalg.norm(p - t[:, None, :], axis=-1)
+    d_t = norm(p - t[:, None, :])
     r = cfg.tracking_range_m
     tracking = (d_t <= r).astype(np.float64) - np.maximum(d_t - r, 0.0) / r
 
@@ -515,7 +525,7 @@ def task_features(
     )
     e = np.asarray(eta, dtype=np.float64)
     vb = to_body(e, np.broadcast_to(v[:, None, :], (*e.shape[:-1], 3)))
-    return np.clip(vb / max(cfg.target_speed_max_mps, 1e-9), -1.0, 1.0)
+    return clip(vb / max(cfg.target_speed_max_mps, 1e-9), -1.0, 1.0)
 
 
 def init_metrics(n_envs: int, n_auvs: int) -> TrackingMetrics:
@@ -564,12 +574,12 @@ def update_metrics(
     collided |= (alt < cfg.terrain_contact_m).any(axis=-1)
 
     end = pos[:, :, -1]
-    d_t = np.linalg.norm(end - np.asarray(target_pos, dtype=np.float64)[:, None, :], axis=-1)
+    d_t = norm(end - np.asarray(target_pos, dtype=np.float64)[:, None, :])
     n = end.shape[1]
     connected = (
         np.ones(end.shape[0], dtype=bool)
         if n == 1
-        else algebraic_connectivity(end, cfg.comm_range_m) > 1e-9
+        else is_connected(end, cfg.comm_range_m)
     )
     dt = cfg.rl_step_s
     return TrackingMetrics(
