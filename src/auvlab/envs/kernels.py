@@ -36,7 +36,7 @@ from numba import njit, prange
 
 from auvlab.control.ideal import ideal_substep
 from auvlab.sim.sea.kernels import water_velocity_point
-from auvlab.sim.vehicle.kernels import substep_trig
+from auvlab.sim.vehicle.kernels import attitude_trig, substep_trig
 
 __all__ = [
     "env_kernels",
@@ -61,13 +61,6 @@ def _speed_through_water(cph, sph, cth, sth, cps, sps, v, vw):  # type: ignore[n
     return math.sqrt(du * du + dv * dv + dw * dw)
 
 
-@njit(cache=True, inline="always")
-def _attitude_trig(e):  # type: ignore[no-untyped-def]
-    """libm (cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of a pose ``e`` (6,)."""
-    return (math.cos(e[3]), math.sin(e[3]), math.cos(e[4]), math.sin(e[4]), math.cos(e[5]),
-            math.sin(e[5]))
-
-
 # Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
 # raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
 # (seen twice while developing). Compiling per process costs seconds and is always correct.
@@ -77,7 +70,7 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
     # libm cos/sin of the attitude, computed once per sub-step: after a sub-step they serve its
     # speed log and the next sub-step's dynamics (the law between them does not move the
     # vehicle), where each needed its own six before
-    c1, s1, c2, s2, c3, s3 = _attitude_trig(e)
+    c1, s1, c2, s2, c3, s3 = attitude_trig(e)
     idx, idy = _exact_inverse(grid[2]), _exact_inverse(grid[3])
     for k in range(n_sub):
         t = t0 + k * dt
@@ -88,7 +81,7 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
         vm[2] = vd + noise_b[k, 2]
         law(cp, c, e, v, a, r, vm, dt, uc)
         substep_trig(p, e, v, a, uc, vw, dt, method, c1, s1, c2, s2, c3, s3)
-        c1, s1, c2, s2, c3, s3 = _attitude_trig(e)  # the new attitude
+        c1, s1, c2, s2, c3, s3 = attitude_trig(e)  # the new attitude
         for i in range(6):
             le[k, i] = e[i]
             ln[k, i] = v[i]
@@ -276,7 +269,7 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
     n_s = int(math.ceil((max_range + step) / step - 1e-12))
     # np.arange(0, max_range + step, step) has ceil((max_range + step) / step) samples
     z_clear = d_min - _CLEAR_MARGIN
-    cph, sph, cth, sth, cps, sps = _attitude_trig(eta[b])
+    cph, sph, cth, sth, cps, sps = attitude_trig(eta[b])
     ox, oy, oz = eta[b, 0], eta[b, 1], eta[b, 2]
     idx, idy = _exact_inverse(dx), _exact_inverse(dy)
     # per beam: NED direction (3), bracket (lo, hi) of the echo, range; bracketed beams listed
@@ -425,7 +418,7 @@ def assemble_observation(eta, nu, vw, pos_obs, goal, ranges, task, n_auvs, depth
     noisy_att = att_rv.shape[0] > 0
     noisy_sonar = sonar_z.shape[0] > 0
     for b in range(B):
-        cph, sph, cth, sth, cps, sps = _attitude_trig(eta[b])
+        cph, sph, cth, sth, cps, sps = attitude_trig(eta[b])
         # R(Theta) (Fossen 2021 Eq. 2.18); the body vector is R^T v
         r00, r01, r02 = cps * cth, -sps * cph + cps * sth * sph, sps * sph + cps * cph * sth
         r10, r11, r12 = sps * cth, cps * cph + sph * sth * sps, -cps * sph + sth * sps * cph

@@ -54,7 +54,11 @@ def norm(v: ArrayLike) -> NDArray[np.float64]:
 
 
 def distances(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
-    """Euclidean distances ``|a - b|`` of broadcast point arrays: (..., 3) [m] -> (...) [m]."""
+    """Euclidean distances ``|a - b|`` of broadcast point arrays: (..., 3) [m] -> (...) [m].
+
+    ``einsum``'s arithmetic, which can differ from :func:`norm`'s (``linalg.norm``'s) in the last
+    bit: each caller keeps the one its numbers were always computed with.
+    """
     diff = np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)
     return np.sqrt(np.einsum("...k,...k->...", diff, diff))
 

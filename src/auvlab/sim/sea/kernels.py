@@ -167,9 +167,27 @@ def water_velocity_point(
     return vn + sea[2] + sea[4] * frac, ve + sea[3] + sea[5] * frac, 0.0
 
 
+@njit(cache=True, inline="always")
+def _point_into(sea: np.ndarray, pos: np.ndarray, t: float, out: np.ndarray, b: int) -> None:
+    vn, ve, vd = water_velocity_point(sea, pos[b, 0], pos[b, 1], pos[b, 2], t)
+    out[b, 0] = vn
+    out[b, 1] = ve
+    out[b, 2] = vd
+
+
 @njit(cache=True, parallel=True)
+def _batch_into_parallel(sea: np.ndarray, pos: np.ndarray, t: float, out: np.ndarray) -> None:
+    for b in prange(pos.shape[0]):
+        _point_into(sea, pos, t, out, b)
+
+
+@njit(cache=True)
 def water_velocity_batch_into(sea: np.ndarray, pos: np.ndarray, t: float, out: np.ndarray) -> None:
     """Water velocity at a batch of points, written into ``out`` (no allocation).
+
+    On numba's threads from ``SERIAL_BELOW`` points on; fewer (an environment's AUVs at a reset)
+    run on one thread, as the vehicle kernels do: a parallel launch costs more than their sum,
+    and far more when other processes hold the cores. The bits are the same either way.
 
     Args:
         sea: packed array from :func:`pack_sea`.
@@ -177,16 +195,16 @@ def water_velocity_batch_into(sea: np.ndarray, pos: np.ndarray, t: float, out: n
         t: time [s].
         out: (B, 3) output, NED water velocity [m/s].
     """
-    for b in prange(pos.shape[0]):
-        vn, ve, vd = water_velocity_point(sea, pos[b, 0], pos[b, 1], pos[b, 2], t)
-        out[b, 0] = vn
-        out[b, 1] = ve
-        out[b, 2] = vd
+    if pos.shape[0] >= SERIAL_BELOW:
+        _batch_into_parallel(sea, pos, t, out)
+        return
+    for b in range(pos.shape[0]):
+        _point_into(sea, pos, t, out, b)
 
 
 @njit(cache=True)
 def water_velocity_batch(sea: np.ndarray, pos: np.ndarray, t: float) -> np.ndarray:
-    """Water velocity at a batch of points.
+    """Water velocity at a batch of points (:func:`water_velocity_batch_into`, allocated).
 
     Args:
         sea: packed array from :func:`pack_sea`.
@@ -197,9 +215,8 @@ def water_velocity_batch(sea: np.ndarray, pos: np.ndarray, t: float) -> np.ndarr
         (B, 3) NED water velocity [m/s].
     """
     out = np.empty((pos.shape[0], 3), dtype=np.float64)
-    if pos.shape[0] >= SERIAL_BELOW:
-        water_velocity_batch_into(sea, pos, t, out)
-        return out
+    water_velocity_batch_into(sea, pos, t, out)
+    return out
     # a few points (an environment's AUVs at a reset): one thread, as the vehicle kernels do; a
     # parallel launch costs more than the sum, and far more when other processes hold the cores
     for b in range(pos.shape[0]):

@@ -25,8 +25,8 @@ from numba import njit, prange
 
 from auvlab.sim.vehicle.params import PACKED_INDEX as _I
 
-__all__ = ["rates", "kinematics", "surface_fraction", "substep", "substep_trig", "step_batch",
-           "step_batch_serial", "EULER", "RK4"]
+__all__ = ["rates", "kinematics", "surface_fraction", "attitude_trig", "substep", "substep_trig",
+           "step_batch", "step_batch_serial", "EULER", "RK4"]
 
 #: ``method`` codes of :func:`substep` and :func:`step_batch`.
 EULER = 0
@@ -321,8 +321,16 @@ def substep(p: np.ndarray, eta: np.ndarray, nu: np.ndarray, ua: np.ndarray, uc: 
             new nu) or :data:`RK4` (1, classical Runge-Kutta on the full state).
     """
     # one sin/cos per angle and stage, shared by the dynamics and the kinematics
-    substep_trig(p, eta, nu, ua, uc, vw, dt, method, math.cos(eta[3]), math.sin(eta[3]),
-                 math.cos(eta[4]), math.sin(eta[4]), math.cos(eta[5]), math.sin(eta[5]))
+    c1, s1, c2, s2, c3, s3 = attitude_trig(eta)
+    substep_trig(p, eta, nu, ua, uc, vw, dt, method, c1, s1, c2, s2, c3, s3)
+
+
+@njit(cache=True, inline="always")
+def attitude_trig(eta: np.ndarray) -> tuple[float, float, float, float, float, float]:
+    """libm (cos phi, sin phi, cos theta, sin theta, cos psi, sin psi) of a pose ``eta`` (6,),
+    in the order :func:`substep_trig` takes them."""
+    return (math.cos(eta[3]), math.sin(eta[3]), math.cos(eta[4]), math.sin(eta[4]),
+            math.cos(eta[5]), math.sin(eta[5]))
 
 
 @njit(cache=True)
@@ -333,9 +341,8 @@ def substep_trig(p: np.ndarray, eta: np.ndarray, nu: np.ndarray, ua: np.ndarray,
 
     Args:
         p, eta, nu, ua, uc, vw, dt, method: as :func:`substep`.
-        c1, s1, c2, s2, c3, s3: ``math.cos``/``math.sin`` (libm, as :func:`substep` computes
-            them) of ``eta[3]``, ``eta[4]``, ``eta[5]`` = phi, theta, psi [rad]; anything else
-            gives a different sub-step.
+        c1, s1, c2, s2, c3, s3: :func:`attitude_trig` of ``eta`` (libm cos and sin of phi,
+            theta, psi [rad]); anything else gives a different sub-step.
     """
     x0, y0, z0, ph0, th0, ps0 = eta[0], eta[1], eta[2], eta[3], eta[4], eta[5]
     u0, v0, w0, p0, q0, r0 = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
