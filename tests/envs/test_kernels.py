@@ -191,3 +191,42 @@ def test_sonar_bisection_resolves_the_echo_to_a_step_over_2_to_the_25(spacing: f
         err = np.abs(out[hit] - exact[hit])
         assert err.max() <= sonar.cfg.step / 2**25 + 1e-12
         np.testing.assert_array_equal(out[~hit], sonar.cfg.max_range)  # no echo
+
+
+def test_reference_kernel_equals_numpy_references() -> None:
+    """Actions in and out of [-1, 1], NaN and ±inf, hovering AUVs far from, near and exactly on
+    their hold points: the compiled references have the numpy version's bytes.
+    (``hold`` and ``eta`` are set directly: this compares the two functions, not a run.)"""
+    from auvlab.envs.vector import DataCollectionVectorEnv
+
+    core = DataCollectionVectorEnv(num_envs=50, n_auvs=3).core
+    rng = np.random.default_rng(3)
+    partial = 0
+    for trial in range(20):
+        action = rng.uniform(-1.5, 1.5, (50, 3, 3))
+        action.reshape(-1)[rng.integers(0, action.size, 20)] = rng.choice(
+            [np.nan, np.inf, -np.inf, 0.0, -0.0, 1.0, -1.0], 20)
+        hovering = rng.random((50, 3)) < (0.0 if trial == 0 else 0.4)
+        core.eta = rng.normal(0.0, 30.0, core.eta.shape)
+        core.hold = core.eta[:, :3].reshape(50, 3, 3) + rng.normal(0.0, 9.0, (50, 3, 3))
+        core.hold.reshape(-1, 3)[::7, :2] = core.eta[::7, :2]  # on the hold point: heading kept
+        ref = core._references_numpy(action, hovering)
+        assert core.references(action, hovering).tobytes() == ref.tobytes()
+        rpm = ref[hovering.reshape(-1), 2]
+        partial += int(((rpm > 0.0) & (rpm < core.opts.station.rpm_max)).sum())
+    assert partial > 100  # station rpm between its bounds: the distance's bits count
+
+@pytest.mark.parametrize("n_auvs", [1, 2, 5, 16])
+def test_usv_kernel_equals_usv_step(n_auvs: int) -> None:
+    """The compiled USV move has :func:`~auvlab.sim.sensors.usbl.usv_step`'s bytes, farther
+    than one step's reach, within it, and exactly on the centroid."""
+    from auvlab.envs.kernels import usv_follow
+    from auvlab.sim.sensors.usbl import usv_step
+
+    rng = np.random.default_rng(n_auvs)
+    log = rng.normal(0.0, 200.0, (400, n_auvs, 20, 6))
+    end = log[:, :, -1, :3]  # a view, as the environment passes it
+    usv = end[:, :, :2].mean(axis=1) + rng.normal(0.0, 3.0, (400, 2)) * rng.integers(0, 3, (400, 1))
+    out = np.empty_like(usv)
+    usv_follow(usv, end, 2.5 * 1.0, out)
+    assert out.tobytes() == usv_step(usv, end, 1.0, 2.5).tobytes()

@@ -14,6 +14,8 @@ Every adapter (Gymnasium env, PettingZoo ``ParallelEnv``, native ``VectorEnv``) 
 3. **Task**: the task step (buffers, service, hovering / target motion), the reward terms R_i
    and their weighted sum (paper Eq. (7)), and the episode metrics from the sub-step logs
    (energy per sub-step, danger time per sub-step below 10 m altitude, path length, collisions).
+   Data collection runs it in one compiled call, :func:`auvlab.tasks.kernels.
+   data_collection_step` (``task_backend = "numpy"`` runs the numpy functions it reproduces).
 4. **Limits**: ``terminated`` on seabed contact or collision (and optionally leaving the area or
    broaching, :class:`Limits`); ``truncated`` at the episode length.
 5. **Observation** (paper Eq. (5), :mod:`auvlab.tasks.observation`) from the sensors: ADCP
@@ -45,13 +47,16 @@ from auvlab.config import validate
 from auvlab.control import base as cb
 from auvlab.control.registry import make_controller
 from auvlab.envs.config import EnvOptions
-from auvlab.envs.draws import RowGenerators, poisson_rows, standard_normal_rows
+from auvlab.envs.draws import PARALLEL_ROWS, RowGenerators, poisson_rows, standard_normal_rows
 from auvlab.envs.kernels import (
+    action_references,
     assemble_observation,
+    data_collection_step_drawing,
     env_kernels,
     ideal_env_substeps,
     seabed_bounds,
     sonar_ranges,
+    usv_follow,
 )
 from auvlab.errors import ConfigError
 from auvlab.sim.gnc import euler_to_quaternion
@@ -59,7 +64,7 @@ from auvlab.sim.sea.kernels import water_velocity_batch
 from auvlab.sim.sea.states import Sea, build_sea, sea_preset
 from auvlab.sim.sensors.imu import quaternion_multiply
 from auvlab.sim.sensors.sonar import beam_directions
-from auvlab.sim.sensors.usbl import Usbl, slant_range, usv_step
+from auvlab.sim.sensors.usbl import Usbl, slant_range
 from auvlab.sim.terrain import (
     TRACKING_TERRAIN,
     Bathymetry,
@@ -71,10 +76,11 @@ from auvlab.sim.terrain import (
 from auvlab.sim.vehicle.params import Remus100Params
 from auvlab.sim.vehicle.remus100 import SERIAL_BELOW  # vehicles; fewer run on one thread
 from auvlab.tasks import data_collection as dc
+from auvlab.tasks import kernels as tk
 from auvlab.tasks import observation as ob
 from auvlab.tasks import target_tracking as tt
-from auvlab.tasks.energy import drag_fit_power, shaft_power_from_torque
-from auvlab.tasks.metrics import auv_contact
+from auvlab.tasks.energy import shaft_power_from_torque
+from auvlab.tasks.metrics import CommonMetrics
 from auvlab.tasks.rewards import clip, norm
 from auvlab.viz.record import EpisodeRecord
 
@@ -253,6 +259,10 @@ class BatchedCore:
         self._seabed_bounds = seabed_bounds(self.bathy.depth, self.bathy.dx, self.bathy.dy)
         #: "numba" (the compiled assembly) or "numpy" (its reference, for tests)
         self.observation_backend = "numba"
+        self._drag_fit: tuple[Any, ...] = (None,)
+        a, st = options.action, options.station
+        self._ref_scales = np.array([a.pitch_max_rad, a.yaw_rate_max_rps, a.rpm_max, st.rpm_max,
+                                     st.radius_m])
         self.rngs = [np.random.default_rng(0)] * self.n_envs
         self.record_env: int | None = 0 if self.n_envs == 1 else None
         self._alloc()
@@ -388,7 +398,21 @@ class BatchedCore:
 
     # ------------------------------------------------------------------ step
     def references(self, action: F64, hovering: NDArray[np.bool_]) -> F64:
-        """(B, N_REF) references from (n_envs, n_auvs, 3) actions; station hold where hovering."""
+        """(B, N_REF) references from (n_envs, n_auvs, 3) actions (clipped to [-1, 1], NaN
+        counts as 0) by :class:`~auvlab.envs.config.ActionScales`. Where hovering, station
+        keeping (:class:`~auvlab.envs.config.StationKeeping`): heading to the hold point (the
+        current heading within 1e-6 m of it), its depth, and ``rpm_max · clip(d / radius − 1,
+        0, 1)`` at horizontal distance d (compiled: :func:`~auvlab.envs.kernels.
+        action_references`)."""
+        ref = np.zeros((self.n_envs * self.n_auvs, cb.N_REF))
+        action_references(np.asarray(action, dtype=np.float64).reshape(-1, 3),
+                          np.asarray(hovering, dtype=bool).reshape(-1), self.hold.reshape(-1, 3),
+                          self.eta, self._ref_scales, ref)
+        return ref
+
+    def _references_numpy(self, action: F64, hovering: NDArray[np.bool_]) -> F64:
+        """:meth:`references` in numpy (the reference; ``tests/envs/test_kernels.py`` holds the
+        two equal)."""
         a = clip(np.asarray(action, dtype=np.float64).reshape(-1, 3), -1.0, 1.0)
         a[np.isnan(a)] = 0.0  # clip keeps NaN; +-inf are clipped to +-1 (as nan_to_num then clip)
         s = self.opts.action
@@ -440,22 +464,25 @@ class BatchedCore:
                  self.log_alt)
         return noise
 
-    def _power(self, hovering: NDArray[np.bool_]) -> F64:
-        """(n_envs, n_auvs, K) electrical power at each sub-step [W]."""
+    def _power(self, hovering: NDArray[np.bool_]) -> tuple[F64, F64]:
+        """(n_envs, n_auvs, K) electrical power at each sub-step and (n_envs, n_auvs) its mean
+        over the step [W]."""
         E, N, K = self.n_envs, self.n_auvs, self.n_sub
         energy = self.cfg.energy
         speed = self.log_speed
-        hv = np.asarray(hovering, bool).reshape(E * N, 1)  # broadcast over K by np.where
         if energy.model == "drag_fit":
-            p = drag_fit_power(energy, speed, hv)
-        else:
-            from auvlab.sim.vehicle.remus100 import _propeller  # see report: make it public
+            if self._drag_fit[0] is not energy:  # the constants of the model in use
+                self._drag_fit = (energy, tk.drag_fit_constants(energy))
+            p, mean = tk.drag_fit_power(speed, np.asarray(hovering, bool).reshape(E * N),
+                                        self._drag_fit[1])
+            return p.reshape(E, N, K), mean.reshape(E, N)
+        from auvlab.sim.vehicle.remus100 import _propeller  # see report: make it public
 
-            n = self.log_ua[..., 2]
-            _, q = _propeller(self.params, n.reshape(-1), speed.reshape(-1))
-            p = shaft_power_from_torque(q.reshape(n.shape), n) / energy.motor_efficiency
-            p = p + energy.hotel_power_w
-        return p.reshape(E, N, K)
+        n = self.log_ua[..., 2]
+        _, q = _propeller(self.params, n.reshape(-1), speed.reshape(-1))
+        p = shaft_power_from_torque(q.reshape(n.shape), n) / energy.motor_efficiency
+        p = (p + energy.hotel_power_w).reshape(E, N, K)
+        return p, p.mean(axis=-1)
 
     def step(self, action: F64, active: NDArray[np.bool_] | None = None) -> StepResult:
         """Advance every environment by one RL step.
@@ -481,12 +508,11 @@ class BatchedCore:
         pos_sub = self.log_eta[..., :3].reshape(E, N, K, 3)
         positions = np.concatenate([start[:, :, None], pos_sub], axis=2)
         altitude = self.log_alt.reshape(E, N, K)
-        power = self._power(hovering)
-        power_w = power.mean(axis=-1)  # (E, N) mean over the step: the reward's and info's
+        power, power_w = self._power(hovering)  # power_w: the reward's and info's
         end = pos_sub[:, :, -1]
         seabed_end = altitude[..., -1] + end[..., 2]
         # AUV-AUV contact at any sub-step, once: the collision limit and the metrics both use it
-        contact = auv_contact(pos_sub, self.cfg.crash_distance_m)
+        contact = tk.auv_contact(pos_sub, self.cfg.crash_distance_m)
         # limits first: the task's reward charges the AUVs that end the episode (crash term)
         terminated, reasons, culprits = self._limits(pos_sub, altitude, diverged, contact)
         rng = _RowGenerators(self.rngs, active)
@@ -494,7 +520,9 @@ class BatchedCore:
                                               altitude, positions, culprits, contact)
         self.time_s += self.rl_dt
         self.steps += 1
-        self.usv_xy = usv_step(self.usv_xy, end, self.rl_dt, self.sensors.usv.max_speed)
+        usv = np.empty_like(self.usv_xy)  # usv_step, compiled
+        usv_follow(self.usv_xy, end, self.sensors.usv.max_speed * self.rl_dt, usv)
+        self.usv_xy = usv
         truncated = (self.steps >= self.n_steps) & ~terminated
         obs = np.zeros((E, N, self.obs_dim), dtype=np.float32)
         rows = active.nonzero()[0]
@@ -631,12 +659,16 @@ class BatchedCore:
                       task=np.asarray(self._task_obs(rows, eta, events), dtype=np.float64),
                       att_rv=att_rv, gyro=gyro,
                       sonar_z=cut["sonar"].reshape(R, N, S) if need["sonar"] else None)
-        if self.observation_backend == "numba":
+        if self._backend("observation_backend") == "numba":
             return self._assemble_numba(m)
-        if self.observation_backend == "numpy":
-            return self._assemble_numpy(m)
-        raise ConfigError("observation_backend",
-                          f"must be 'numba' or 'numpy', got {self.observation_backend!r}")
+        return self._assemble_numpy(m)
+
+    def _backend(self, name: str) -> str:
+        """The value of the backend switch ``name``: 'numba' (compiled) or 'numpy' (reference)."""
+        value = getattr(self, name)
+        if value not in ("numba", "numpy"):
+            raise ConfigError(name, f"must be 'numba' or 'numpy', got {value!r}")
+        return str(value)
 
     def _assemble_numba(self, m: _Measured) -> NDArray[np.float32]:
         """Paper Eq. (5) from the measurements (compiled: :func:`~auvlab.envs.kernels.
@@ -852,8 +884,14 @@ class DataCollectionCore(BatchedCore):
     def _area(self) -> tuple[float, float]:
         return float(self.cfg.area_x_m), float(self.cfg.area_y_m)
 
+    task_backend = "numba"
+    """'numba': the task step in one compiled call (:mod:`auvlab.tasks.kernels`); 'numpy': the
+    :mod:`auvlab.tasks.data_collection` functions it reproduces bit for bit."""
+
     def _alloc(self) -> None:
         super()._alloc()
+        self._step_constants: tuple[Any, ...] = (None,)
+        self._features: tuple[Any, ...] = (None,)  # (events, their o_task) of the compiled step
         E, N = self.n_envs, self.n_auvs
         M = self.cfg.n_nodes
         self.state = dc.DataCollectionState(
@@ -896,14 +934,11 @@ class DataCollectionCore(BatchedCore):
     def _task_step(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
                    power_w: F64, altitude: F64, positions: F64, culprits: NDArray[np.bool_],
                    contact: NDArray[np.bool_]) -> tuple[dict[str, F64], F64, dict[str, Any]]:
-        cfg = self.cfg
         hovering_before = self.state.hovering
-        state, events = dc.step(cfg, self.state, rng, end)
-        terms = dc.reward_terms(cfg, state, events, end, seabed_end, power_w, start, culprits)
-        reward = dc.reward(cfg, terms)
-        self.metrics = dc.update_metrics(cfg, self.metrics, events, power_w=power,
-                                         altitude_m=altitude, positions=positions,
-                                         contact=contact)
+        step = (self._task_step_numba if self._backend("task_backend") == "numba"
+                else self._task_step_numpy)
+        state, events, terms, reward, self.metrics = step(
+            rng, start, end, seabed_end, power, power_w, altitude, positions, culprits, contact)
         if events.served.any():
             self.hold = np.where(events.served[..., None], end, self.hold)
         self.state = state
@@ -914,9 +949,61 @@ class DataCollectionCore(BatchedCore):
                 "_events": events}
         return terms, reward, info
 
+    def _task_step_numpy(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
+                         power_w: F64, altitude: F64, positions: F64, culprits: NDArray[np.bool_],
+                         contact: NDArray[np.bool_]) -> tuple[Any, ...]:
+        """The task's step, reward and metrics by the numpy functions of
+        :mod:`auvlab.tasks.data_collection` (the reference)."""
+        cfg = self.cfg
+        state, events = dc.step(cfg, self.state, rng, end)
+        terms = dc.reward_terms(cfg, state, events, end, seabed_end, power_w, start, culprits)
+        metrics = dc.update_metrics(cfg, self.metrics, events, power_w=power,
+                                    altitude_m=altitude, positions=positions, contact=contact)
+        return state, events, terms, dc.reward(cfg, terms), metrics
+
+    def _task_step_numba(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
+                         power_w: F64, altitude: F64, positions: F64, culprits: NDArray[np.bool_],
+                         contact: NDArray[np.bool_]) -> tuple[Any, ...]:
+        """:meth:`_task_step_numpy` in one compiled call
+        (:func:`auvlab.tasks.kernels.data_collection_step`), the arrivals drawn first as
+        :func:`~auvlab.tasks.data_collection.add_arrivals` draws them: in the same call for
+        fewer than ``PARALLEL_ROWS`` environments
+        (:func:`~auvlab.envs.kernels.data_collection_step_drawing`), else by the threaded
+        :func:`~auvlab.envs.draws.poisson_rows`."""
+        cfg, st, m = self.cfg, self.state, self.metrics
+        if self._step_constants[0] is not cfg:  # the constants of the config in use
+            self._step_constants = (cfg, *tk.step_constants(cfg, self.n_sub))
+        _, c, w = self._step_constants
+        nodes, mc = st.nodes, m.common
+        rest = (st.targets, st.hover_s, st.time_s, start, end, seabed_end, power_w, power,
+                altitude, positions, culprits, contact, mc.time_s, mc.energy_j, mc.danger_time_s,
+                mc.distance_m, mc.collisions, m.served, m.overflows, c, w)
+        ok = False
+        if isinstance(rng, _RowGenerators) and self.n_envs < PARALLEL_ROWS:
+            g = rng.gens
+            ok, out = data_collection_step_drawing(g.next_double, g.state, rng.active,
+                                                   cfg.rl_step_s, nodes.positions, nodes.rates,
+                                                   nodes.buffers, *rest)
+        if not ok:  # (a mean NumPy refuses: its own draw raises the error)
+            arrivals = rng.poisson(nodes.rates * cfg.rl_step_s)
+            out = tk.data_collection_step(nodes.positions, nodes.rates, nodes.buffers, arrivals,
+                                          *rest)
+        buffers, f, i, b, fe, ie, feat = out
+        state = dc.DataCollectionState(dc.NodeField(nodes.positions, nodes.rates, buffers),
+                                       i[0], f[0], fe[0])
+        events = dc.DataCollectionEvents(b[0], i[1], f[1], f[2], b[1], ie[0], i[2])
+        terms = dict(zip(tk.TERM_NAMES, f[3:10], strict=True))
+        metrics = dc.DataCollectionMetrics(CommonMetrics(fe[1], f[11], f[12], f[13], i[3]),
+                                           i[4], ie[1])
+        self._features = (events, feat)
+        return state, events, terms, f[10], metrics
+
     def _task_obs(self, rows: NDArray[np.int64], eta: F64, events: Any) -> F64:
-        ev = self._take(events if events is not None else self.last_events, rows)
-        return dc.task_features(self.cfg, self._take(self.state, rows), ev)
+        events = events if events is not None else self.last_events
+        if self._features[0] is events:  # the compiled step computed these events' features
+            feat = self._features[1]
+            return feat if rows.size == self.n_envs == 1 else feat[rows]
+        return dc.task_features(self.cfg, self._take(self.state, rows), self._take(events, rows))
 
     def summary(self) -> dict[str, F64]:
         """Per-environment episode metrics so far (SSN, EC, DT, ...), each (n_envs,)."""

@@ -34,9 +34,20 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from auvlab.control.base import (
+    REF_DEPTH_MODE,
+    REF_HEADING_MODE,
+    REF_N,
+    REF_PSI,
+    REF_PSI_DOT,
+    REF_THETA,
+    REF_Z,
+)
 from auvlab.control.ideal import ideal_substep
+from auvlab.envs.draws import _poisson_row, _valid_lam
 from auvlab.sim.sea.kernels import water_velocity_point
 from auvlab.sim.vehicle.kernels import attitude_trig, substep_trig
+from auvlab.tasks.kernels import data_collection_step
 
 __all__ = [
     "env_kernels",
@@ -45,6 +56,9 @@ __all__ = [
     "bilinear_depth",
     "seabed_bounds",
     "assemble_observation",
+    "action_references",
+    "usv_follow",
+    "data_collection_step_drawing",
 ]
 
 
@@ -386,6 +400,88 @@ def _finite_clip(v):  # type: ignore[no-untyped-def]
     if v != v:
         return 0.0
     return min(max(v, -1.0), 1.0)
+
+
+@njit(cache=True, error_model="numpy")
+def data_collection_step_drawing(next_double, states, active, rl_step_s, node_pos, rates,  # type: ignore[no-untyped-def]
+                                 *args):
+    """The Poisson arrivals (:func:`~auvlab.envs.draws.poisson_rows`, one row after another),
+    then :func:`auvlab.tasks.kernels.data_collection_step` on them, in one call: for a few
+    environments the draw's Python wrapper cost more than the draw (~20 µs for one).
+
+    Args:
+        next_double, states: the rows' :class:`~auvlab.envs.draws.RowGenerators` addresses.
+        active: (E,) rows that draw (the others get no arrivals).
+        rl_step_s: the RL step [s]; the means are ``rates · rl_step_s``.
+        node_pos, rates, *args: :func:`~auvlab.tasks.kernels.data_collection_step`'s arguments
+            after ``arrivals``... (``node_pos``, ``rates``, then from ``buffers_in`` on, with
+            the arrivals left out).
+
+    Returns:
+        ``(ok, outputs)``: ``ok`` is false when a mean lies outside NumPy's accepted range; then
+        nothing was drawn and ``outputs`` must be discarded (NumPy's own draw gives the error).
+    """
+    lam = rates * rl_step_s
+    arrivals = np.zeros(lam.shape, dtype=np.int64)
+    ok = _valid_lam(lam, active)
+    if ok:
+        for e in range(lam.shape[0]):
+            if active[e]:
+                _poisson_row(next_double, states, lam, arrivals, e)
+    return ok, data_collection_step(node_pos, rates, args[0], arrivals, *args[1:])
+
+
+@njit(cache=True)
+def action_references(action, hovering, hold, eta, scales, out):  # type: ignore[no-untyped-def]
+    """``BatchedCore.references`` (paper Eq. (6) and station keeping), into ``out``.
+
+    Args:
+        action: (B, 3) float64 actions (clipped to [-1, 1], NaN -> 0).
+        hovering: (B,) bool; hold: (B, 3) hold points [m]; eta: (B, 6) poses.
+        scales: pitch_max [rad], yaw_rate_max [rad/s], rpm_max, the station's rpm_max and
+            radius [m].
+        out: (B, N_REF) zeros, written.
+    """
+    pitch_max, yaw_rate_max, rpm_max, st_rpm_max, st_radius = (scales[0], scales[1], scales[2],
+                                                               scales[3], scales[4])
+    for b in range(action.shape[0]):
+        if hovering[b]:  # hold station: heading to the hold point, its depth, rpm by distance
+            d0 = hold[b, 0] - eta[b, 0]
+            d1 = hold[b, 1] - eta[b, 1]
+            dist = math.hypot(d0, d1)
+            out[b, REF_PSI] = math.atan2(d1, d0) if dist > 1e-6 else eta[b, 5]
+            out[b, REF_HEADING_MODE] = 1.0
+            out[b, REF_Z] = hold[b, 2]
+            out[b, REF_DEPTH_MODE] = 1.0
+            x = dist / st_radius - 1.0
+            out[b, REF_N] = st_rpm_max * (x if x != x else min(max(x, 0.0), 1.0))
+        else:
+            out[b, REF_THETA] = _finite_clip(action[b, 0]) * pitch_max
+            out[b, REF_PSI_DOT] = _finite_clip(action[b, 1]) * yaw_rate_max
+            out[b, REF_N] = 0.5 * (_finite_clip(action[b, 2]) + 1.0) * rpm_max
+
+
+@njit(cache=True)
+def usv_follow(usv_xy, auv_pos, reach, out):  # type: ignore[no-untyped-def]
+    """:func:`auvlab.sim.sensors.usbl.usv_step` with ``reach = max_speed · dt`` [m], into ``out``
+    (E, 2): the USV moves toward its AUVs' horizontal centroid by at most ``reach``."""
+    E, N = auv_pos.shape[0], auv_pos.shape[1]
+    for e in range(E):
+        tx = 0.0  # numpy's reduction over the AUV axis: in order, from 0.0
+        ty = 0.0
+        for i in range(N):
+            tx += auv_pos[e, i, 0]
+            ty += auv_pos[e, i, 1]
+        dx = tx / N - usv_xy[e, 0]
+        dy = ty / N - usv_xy[e, 1]
+        dist = 0.0 + ((0.0 + dx * dx) + dy * dy)
+        dist = math.sqrt(dist)
+        if dist > reach:
+            f = reach / (dist if dist >= 1e-300 else 1e-300)
+        else:
+            f = 1.0
+        out[e, 0] = usv_xy[e, 0] + dx * f
+        out[e, 1] = usv_xy[e, 1] + dy * f
 
 
 @njit(cache=True)

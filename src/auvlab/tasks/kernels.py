@@ -1,0 +1,388 @@
+"""Compiled task arithmetic: the data-collection step, AUV contact and the drag-fit power, each bit
+for bit its numpy reference.
+
+:func:`data_collection_step` is, for a whole batch in one pass,
+:func:`auvlab.tasks.data_collection.step` (given the Poisson arrivals, drawn before the call),
+:func:`~auvlab.tasks.data_collection.reward_terms`, :func:`~auvlab.tasks.data_collection.reward`
+and :func:`~auvlab.tasks.data_collection.update_metrics`. Those numpy functions stay the
+reference and the definition of every rule; ``DataCollectionCore.task_backend = "numpy"`` runs
+them. The numpy step makes ~150 small array calls (~250 µs for one environment); this makes one.
+
+Why every operation is spelled out: the environments promise the same numbers on either path
+(a trained policy replays the same episode), so each float operation follows the order numpy
+uses, and ``tests/tasks/test_task_kernels.py`` holds the two equal byte for byte on finite inputs:
+
+* distances are :func:`auvlab.tasks.rewards.distances` (``einsum``): ``√((x² + z²) + y²)``;
+* sums over an axis are numpy's pairwise sum (eight accumulators from eight items on), started
+  from the identity 0.0; path segments are :func:`auvlab.tasks.rewards.norm`'s ``(x² + y²) + z²``;
+* ``np.maximum``/``np.minimum`` propagate NaN; ``np.argmax`` takes the first maximum (or NaN);
+* the link rate calls libm's ``log10``, ``pow`` and ``log2`` in numpy's order. NumPy calls the
+  same libm functions on x86-64 without AVX-512; with AVX-512 its own SIMD versions may differ in
+  the last bit (the test then says so rather than fail on the link rate alone).
+
+NaN inputs (a diverged vehicle, which the environment resets to finite values before the task
+sees it) give NaN where numpy gives NaN, possibly with another sign bit.
+
+Two smaller kernels serve both tasks' environments, each step: :func:`auv_contact`
+(:func:`auvlab.tasks.metrics.auv_contact`) and :func:`drag_fit_power`
+(:func:`auvlab.tasks.energy.drag_fit_power` and the step's mean power), ~40 µs of numpy calls each
+for one environment.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from auvlab.tasks.acoustics import noise_level, source_level, thorp_absorption
+from auvlab.tasks.data_collection import DataCollectionConfig, RewardWeights
+from auvlab.tasks.energy import EnergyParams
+
+__all__ = ["TERM_NAMES", "step_constants", "data_collection_step", "auv_contact",
+           "drag_fit_constants", "drag_fit_power"]
+
+TERM_NAMES: tuple[str, ...] = tuple(k for k in RewardWeights.model_fields if k != "scale")
+"""The reward terms in :func:`~auvlab.tasks.data_collection.reward_terms`'s order (that of
+:class:`~auvlab.tasks.data_collection.RewardWeights`), the order the weighted sum adds them in."""
+
+_NJ = {"cache": True, "error_model": "numpy"}
+
+
+def step_constants(cfg: DataCollectionConfig, n_sub: int) -> tuple[NDArray[np.float64],
+                                                                    NDArray[np.float64]]:
+    """The task constants the kernel reads, computed as the numpy path computes them.
+
+    Returns:
+        ``c`` (21,): RL step [s], buffer capacity, service radius [m], Q [bit], bandwidth [Hz],
+        link minimum distance [m], SL [dB], 10 k, Thorp α [dB/km], NL [dB], target distance
+        weight [1/m], waypoint distance scale [m], area x, y [m], border margin [m], seabed and
+        surface bands [m], safe distance [m], sub-step dt [s], danger altitude [m], K · dt [s];
+        ``w`` (8,): the weights in :data:`TERM_NAMES` order, then ``scale``.
+    """
+    link = cfg.link
+    dt = cfg.rl_step_s / n_sub
+    c = [cfg.rl_step_s, cfg.buffer_capacity, cfg.service_radius_m, cfg.node_data_mbit * 1e6,
+         link.bandwidth_hz, link.min_distance_m,
+         float(source_level(link.source_power_w, link.source_level_offset_db)),
+         10.0 * link.spreading_factor, float(thorp_absorption(link.frequency_khz)),
+         noise_level(link), cfg.target_distance_weight, cfg.distance_scale_m, cfg.area_x_m,
+         cfg.area_y_m, cfg.border_margin_m, cfg.seabed_band_m, cfg.surface_band_m,
+         cfg.safe_distance_m, dt, cfg.danger_altitude_m, n_sub * dt]
+    w = cfg.weights
+    return (np.array(c, dtype=np.float64),
+            np.array([getattr(w, k) for k in TERM_NAMES] + [w.scale], dtype=np.float64))
+
+
+@njit(inline="always", **_NJ)
+def _max(a, b):  # type: ignore[no-untyped-def]  # np.maximum
+    if a != a:
+        return a
+    if b != b:
+        return b
+    return a if a >= b else b
+
+
+@njit(inline="always", **_NJ)
+def _min(a, b):  # type: ignore[no-untyped-def]  # np.minimum
+    if a != a:
+        return a
+    if b != b:
+        return b
+    return a if a <= b else b
+
+
+@njit(inline="always", **_NJ)
+def _neg(a):  # type: ignore[no-untyped-def]
+    """np.negative: flips the sign bit, of a NaN too (LLVM's ``-a`` on a NaN need not)."""
+    return math.copysign(a, -math.copysign(1.0, a))
+
+
+@njit(inline="always", **_NJ)
+def _dist3(ax, ay, az, bx, by, bz):  # type: ignore[no-untyped-def]
+    """:func:`auvlab.tasks.rewards.distances` of two points: einsum's two-lane order."""
+    x = ax - bx
+    y = ay - by
+    z = az - bz
+    return math.sqrt((x * x + z * z) + y * y)
+
+
+@njit(**_NJ)
+def _sum(a):  # type: ignore[no-untyped-def]
+    """``np.add.reduce`` of a 1-D float array: 0.0 + numpy's pairwise sum (up to 128 items;
+    numpy splits longer blocks in halves, which this raises on rather than get wrong)."""
+    n = a.shape[0]
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[i]
+        return 0.0 + res
+    if n > 128:
+        raise ValueError("more than 128 sub-steps per RL step")
+    r0, r1, r2, r3 = a[0], a[1], a[2], a[3]
+    r4, r5, r6, r7 = a[4], a[5], a[6], a[7]
+    i = 8
+    m = n - n % 8
+    while i < m:
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[i]
+        i += 1
+    return 0.0 + res
+
+
+@njit(inline="always", **_NJ)
+def _argmax(s):  # type: ignore[no-untyped-def]  # np.argmax: the first maximum, or first NaN
+    best = s[0]
+    if best != best:
+        return 0
+    bi = 0
+    for i in range(1, s.shape[0]):
+        v = s[i]
+        if v != v:
+            return i
+        if v > best:
+            best = v
+            bi = i
+    return bi
+
+
+@njit(inline="always", **_NJ)
+def _serve(e, node_pos, buffers, targets_in, hover_in, end, c, f, ii, b, fill):  # type: ignore[no-untyped-def]
+    """Steps (2)-(3) of :func:`~auvlab.tasks.data_collection.step` for environment ``e``:
+    hover timers, services (the link budget from the fill before emptying), and which AUVs
+    retarget. Returns whether any does."""
+    rl, cap, r_srv, q_bits, bw, d_min, sl, k10, alpha, nl = (c[0], c[1], c[2], c[3], c[4], c[5],
+                                                            c[6], c[7], c[8], c[9])
+    any_retarget = False
+    for i in range(targets_in.shape[1]):
+        t = targets_in[e, i]
+        ii[0, e, i] = t
+        ii[2, e, i] = t
+        ii[1, e, i] = -1
+        was = hover_in[e, i] > 0.0
+        h = _max(hover_in[e, i] - rl, 0.0)
+        d = _dist3(end[e, i, 0], end[e, i, 1], end[e, i, 2],
+                   node_pos[e, t, 0], node_pos[e, t, 1], node_pos[e, t, 2])
+        served = (not was) and d < r_srv
+        fill[i] = buffers[e, t] / cap
+        if served:  # hover_duration and link_rate
+            dd = _max(d, d_min)
+            tl = k10 * math.log10(dd) + alpha * dd / 1000.0
+            rate = bw * math.log2(1.0 + 10.0 ** (((sl - tl) - nl) / 10.0))
+            h = np.ceil(q_bits * fill[i] / rate)
+            f[1, e, i] = rate
+            f[2, e, i] = h
+            ii[1, e, i] = t
+            b[0, e, i] = True
+        f[0, e, i] = h
+        retarget = (was and h <= 0.0) or (served and h <= 0.0)
+        b[1, e, i] = retarget
+        any_retarget = any_retarget or retarget
+    return any_retarget
+
+
+@njit(inline="always", **_NJ)
+def _retarget(e, node_pos, rates, buffers, end, c, ii, b, score):  # type: ignore[no-untyped-def]
+    """:func:`~auvlab.tasks.data_collection.select_targets` for environment ``e``: AUVs in
+    order, the best urgency − w · distance among the nodes no AUV targets."""
+    cap, tdw = c[1], c[10]
+    N = end.shape[1]
+    for i in range(N):
+        if not b[1, e, i]:
+            continue
+        for j in range(rates.shape[1]):
+            dn = _dist3(end[e, i, 0], end[e, i, 1], end[e, i, 2],
+                        node_pos[e, j, 0], node_pos[e, j, 1], node_pos[e, j, 2])
+            score[j] = rates[e, j] * buffers[e, j] / cap - tdw * dn
+        for q in range(N):
+            score[ii[0, e, q]] = -np.inf
+        ii[0, e, i] = _argmax(score)
+
+
+@njit(inline="always", **_NJ)
+def _terms(e, i, node_pos, targets_in, start, end, seabed_end, power_w, culprits, c, w, f, b):  # type: ignore[no-untyped-def]
+    """:func:`~auvlab.tasks.data_collection.reward_terms` and ``reward`` of AUV ``i`` of
+    environment ``e``, into ``f[3:11]``."""
+    dscale, ax, ay, margin, s_band, f_band, safe = c[11], c[12], c[13], c[14], c[15], c[16], c[17]
+    t = targets_in[e, i]
+    nx, ny, nz = node_pos[e, t, 0], node_pos[e, t, 1], node_pos[e, t, 2]
+    px, py, pz = end[e, i, 0], end[e, i, 1], end[e, i, 2]
+    d_prev = _dist3(start[e, i, 0], start[e, i, 1], start[e, i, 2], nx, ny, nz)
+    f[3, e, i] = (d_prev - _dist3(px, py, pz, nx, ny, nz)) / dscale
+    f[4, e, i] = 1.0 if b[0, e, i] else 0.0
+    p = power_w[e, i]
+    f[5, e, i] = _neg(p) if p != p else 0.0 - p  # −P + 0.0; LLVM folds that to 0.0 − P
+    # bounded border: the margin penalty at the nearest inside point, −1 outside
+    ix = _min(ax, _max(0.0, px))
+    iy = _min(ay, _max(0.0, py))
+    bx = _min(ix - 0.0, ax - ix)
+    by = _min(iy - 0.0, ay - iy)
+    s = (0.0 + _max(margin - bx, 0.0)) + _max(margin - by, 0.0)
+    out_in = 1.0 if (bx < 0.0 or by < 0.0) else 0.0
+    out = 1.0 if (px < 0.0 or px > ax or py < 0.0 or py > ay) else 0.0
+    f[6, e, i] = (_neg(s) - out_in) - out
+    alt = seabed_end[e, i] - pz
+    near = alt < pz
+    f[7, e, i] = _neg(_max((s_band if near else f_band) - (alt if near else pz), 0.0))
+    acc = 0.0
+    for j in range(end.shape[1]):
+        dij = _dist3(px, py, pz, end[e, j, 0], end[e, j, 1], end[e, j, 2])
+        acc += _max(safe - dij, 0.0) * (0.0 if i == j else 1.0)
+    f[8, e, i] = _neg(0.0 + acc)
+    f[9, e, i] = -1.0 if culprits[e, i] else 0.0
+    tot = 0.0
+    for k in range(7):
+        tot = tot + w[k] * f[3 + k, e, i]
+    f[10, e, i] = w[7] * tot
+
+
+@njit(inline="always", **_NJ)
+def _metrics(e, i, power, altitude, positions, contact, m_energy, m_danger, m_dist, m_coll,  # type: ignore[no-untyped-def]
+             m_served, c, f, ii, b, seg):
+    """:func:`~auvlab.tasks.data_collection.update_metrics` of AUV ``i`` of environment ``e``."""
+    dt, d_danger = c[18], c[19]
+    K = power.shape[2]
+    f[11, e, i] = m_energy[e, i] + _sum(power[e, i]) * dt
+    n_danger = 0
+    for k in range(K):
+        if altitude[e, i, k] < d_danger:
+            n_danger += 1
+    f[12, e, i] = m_danger[e, i] + dt * np.float64(n_danger)
+    for k in range(K):
+        sx = positions[e, i, k + 1, 0] - positions[e, i, k, 0]
+        sy = positions[e, i, k + 1, 1] - positions[e, i, k, 1]
+        sz = positions[e, i, k + 1, 2] - positions[e, i, k, 2]
+        seg[k] = math.sqrt((sx * sx + sy * sy) + sz * sz)
+    f[13, e, i] = m_dist[e, i] + _sum(seg)
+    ii[3, e, i] = m_coll[e, i] + (1 if contact[e, i] else 0)
+    ii[4, e, i] = m_served[e, i] + (1 if b[0, e, i] else 0)
+
+
+@njit(**_NJ)
+def data_collection_step(node_pos, rates, buffers_in, arrivals, targets_in, hover_in, time_in,  # type: ignore[no-untyped-def]
+                         start, end, seabed_end, power_w, power, altitude, positions, culprits,
+                         contact, m_time, m_energy, m_danger, m_dist, m_coll, m_served, m_over,
+                         c, w):
+    """One RL step of the data-collection task for ``E`` environments of ``N`` AUVs, ``M`` nodes.
+
+    Args:
+        node_pos, rates, buffers_in: the nodes, (E, M, 3) [m], (E, M) [1/s], (E, M) [packets].
+        arrivals: (E, M) int64 Poisson arrivals of this step (drawn by the caller).
+        targets_in, hover_in, time_in: the task state, (E, N) int64, (E, N) [s], (E,) [s].
+        start, end: (E, N, 3) positions at the step's start and end [m].
+        seabed_end: (E, N) seabed depth under ``end`` [m].
+        power_w, power: (E, N) mean and (E, N, K) sub-step electrical power [W].
+        altitude: (E, N, K) sub-step altitude [m]; positions: (E, N, K + 1, 3) [m].
+        culprits, contact: (E, N) bool, caused a termination / touched another AUV.
+        m_*: the episode accumulators (``CommonMetrics`` fields, then ``served``, ``overflows``).
+        c, w: :func:`step_constants`.
+
+    Returns:
+        ``buffers`` (E, M); ``f`` (14, E, N) float: hover_s, link rate, hover assigned, the 7
+        terms in :data:`TERM_NAMES` order, reward, energy_j, danger_time_s, distance_m;
+        ``i`` (5, E, N) int64: targets, served_node, held_targets, collisions, served; ``b``
+        (2, E, N) bool: served, retargeted; ``fe`` (2, E): time_s and the metrics' time_s;
+        ``ie`` (2, E) int64: overflows and the metrics' overflows; ``feat`` (E, N, 3): the new
+        state's :func:`~auvlab.tasks.data_collection.task_features`.
+    """
+    cap = c[1]
+    E, M = rates.shape
+    N = targets_in.shape[1]
+    buffers = np.empty((E, M))
+    f = np.zeros((14, E, N))
+    ii = np.empty((5, E, N), np.int64)
+    b = np.zeros((2, E, N), np.bool_)
+    fe = np.empty((2, E))
+    ie = np.empty((2, E), np.int64)
+    feat = np.empty((E, N, 3))
+    fill = np.empty(N)
+    score = np.empty(M)
+    seg = np.empty(power.shape[2])
+    for e in range(E):
+        n_over = 0  # (1) arrivals, clamped at capacity
+        for j in range(M):
+            v = buffers_in[e, j] + np.float64(arrivals[e, j])
+            if v > cap:
+                n_over += 1
+            buffers[e, j] = _min(v, cap)
+        any_retarget = _serve(e, node_pos, buffers, targets_in, hover_in, end, c, f, ii, b, fill)
+        for i in range(N):  # served buffers empty after every fill was read
+            if b[0, e, i]:
+                buffers[e, targets_in[e, i]] = 0.0
+        if any_retarget:  # (4)
+            _retarget(e, node_pos, rates, buffers, end, c, ii, b, score)
+        fe[0, e] = time_in[e] + c[0]
+        for i in range(N):
+            _terms(e, i, node_pos, targets_in, start, end, seabed_end, power_w, culprits, c, w,
+                   f, b)
+            _metrics(e, i, power, altitude, positions, contact, m_energy, m_danger, m_dist,
+                     m_coll, m_served, c, f, ii, b, seg)
+            feat[e, i, 0] = 2.0 * (buffers[e, ii[0, e, i]] / cap) - 1.0
+            feat[e, i, 1] = 1.0 if f[0, e, i] > 0.0 else -1.0
+            feat[e, i, 2] = 2.0 * np.float64(n_over) / M - 1.0
+        fe[1, e] = m_time[e] + c[20]
+        ie[0, e] = n_over
+        ie[1, e] = m_over[e] + n_over
+    return buffers, f, ii, b, fe, ie, feat
+
+
+@njit(cache=True)
+def auv_contact(positions, crash_distance_m):  # type: ignore[no-untyped-def]
+    """:func:`auvlab.tasks.metrics.auv_contact`: (E, N, K, 3) positions [m] -> (E, N) bool, the
+    AUVs within ``crash_distance_m`` of another at any sub-step (the same distances' bits)."""
+    E, N, K = positions.shape[0], positions.shape[1], positions.shape[2]
+    hit = np.zeros((E, N), np.bool_)
+    for e in range(E):
+        for a in range(N - 1):
+            for q in range(a + 1, N):
+                if hit[e, a] and hit[e, q]:
+                    continue
+                for k in range(K):
+                    if _dist3(positions[e, a, k, 0], positions[e, a, k, 1], positions[e, a, k, 2],
+                              positions[e, q, k, 0], positions[e, q, k, 1],
+                              positions[e, q, k, 2]) < crash_distance_m:
+                        hit[e, a] = True
+                        hit[e, q] = True
+                        break
+    return hit
+
+
+def drag_fit_constants(params: EnergyParams) -> NDArray[np.float64]:
+    """The constants :func:`drag_fit_power` reads, as the numpy model computes them: ½ C S, the
+    four η coefficients (cubic first), η's floor, P_hotel and the hover power."""
+    c3, c2, c1, c0 = params.efficiency_coeffs
+    return np.array([0.5 * params.drag_coefficient * params.drag_area, c3, c2, c1, c0,
+                     params.efficiency_floor, params.hotel_power_w, params.hover_power_w],
+                    dtype=np.float64)
+
+
+@njit(**_NJ)
+def drag_fit_power(speed, hovering, c):  # type: ignore[no-untyped-def]
+    """:func:`auvlab.tasks.energy.drag_fit_power` of (B, K) sub-step speeds [m/s] with (B,) hover
+    flags, and its mean over the sub-steps (``ndarray.mean(axis=-1)``): (B, K), (B,) [W].
+    ``V³`` is libm's ``pow`` as numpy's (``V·V·V`` differs in the last bit on ~26% of speeds)."""
+    B, K = speed.shape
+    p = np.empty((B, K))
+    mean = np.empty(B)
+    for b in range(B):
+        for k in range(K):
+            if hovering[b]:
+                p[b, k] = c[7]
+                continue
+            v = abs(speed[b, k])
+            eta = _max(((c[1] * v + c[2]) * v + c[3]) * v + c[4], c[5])
+            p[b, k] = c[0] * math.pow(v, 3.0) / eta + c[6]
+        mean[b] = _sum(p[b]) / K
+    return p, mean
