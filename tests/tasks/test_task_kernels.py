@@ -89,7 +89,10 @@ def _random_step(rng: np.random.Generator, core, nan: bool = False):  # type: ig
 
 
 def _flatten(out) -> dict[str, np.ndarray]:  # type: ignore[no-untyped-def]
-    state, events, terms, reward, m = out
+    state, events, terms, reward, m, weighted = out
+    if weighted is None:  # the numpy path: BatchedCore.step's product
+        w = dc.RewardWeights()
+        weighted = {k: w.scale * getattr(w, k) * v for k, v in terms.items()}
     arrays = {"buffers": state.nodes.buffers, "targets": state.targets,
               "hover_s": state.hover_s, "time_s": state.time_s, "reward": reward,
               "m_time": m.common.time_s, "m_energy": m.common.energy_j,
@@ -98,6 +101,7 @@ def _flatten(out) -> dict[str, np.ndarray]:  # type: ignore[no-untyped-def]
               "m_overflows": m.overflows}
     arrays.update({f"event_{k}": getattr(events, k) for k in events.__slots__})
     arrays.update({f"term_{k}": v for k, v in terms.items()})
+    arrays.update({f"weighted_{k}": v for k, v in weighted.items()})
     return arrays
 
 
@@ -118,7 +122,8 @@ def _check(fast: dict[str, np.ndarray], ref: dict[str, np.ndarray], nan: bool) -
 @pytest.mark.parametrize(("n_envs", "n_auvs"), [(1, 2), (2, 3), (7, 1), (64, 2)])
 def test_compiled_step_equals_numpy_step(n_envs: int, n_auvs: int, nan: bool) -> None:
     """Every output of the compiled step (state, events, each reward term, the reward, the
-    metrics, the task features) has numpy's bytes, over random states that force every branch."""
+    metrics, the weighted terms, the task features) has numpy's bytes, over random states
+    that force every branch."""
     core = DataCollectionVectorEnv(num_envs=n_envs, n_auvs=n_auvs).core
     rng = np.random.default_rng(n_envs * 10 + n_auvs + nan)
     seen = {"served": 0, "zero_hover": 0, "retargeted": 0, "hovering": 0}

@@ -96,11 +96,15 @@ class AuvlabEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
 
 def _first(info: dict[str, Any]) -> dict[str, Any]:
-    """Environment 0's slice of a batched info dict."""
+    """Environment 0's slice of a batched info dict.
+
+    Array entries are views: every array of a step's info is made for that step and never
+    written again (the core keeps no reference it writes in place), so no copy is needed.
+    """
     out: dict[str, Any] = {}
     for k, v in info.items():
         if type(v) is np.ndarray and v.ndim:  # the usual case first: one test per entry
-            out[k] = v[0].copy()
+            out[k] = v[0]
         elif isinstance(v, dict):
             out[k] = _first(v)
         else:

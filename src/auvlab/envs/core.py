@@ -260,6 +260,8 @@ class BatchedCore:
         #: "numba" (the compiled assembly) or "numpy" (its reference, for tests)
         self.observation_backend = "numba"
         self._drag_fit: tuple[Any, ...] = (None,)
+        self._every = np.ones(n_envs, dtype=bool)  # "every environment" masks (never written)
+        self._every.setflags(write=False)
         a, st = options.action, options.station
         self._ref_scales = np.array([a.pitch_max_rad, a.yaw_rate_max_rps, a.rpm_max, st.rpm_max,
                                      st.radius_m])
@@ -496,14 +498,14 @@ class BatchedCore:
             The :class:`StepResult`.
         """
         E, N, K = self.n_envs, self.n_auvs, self.n_sub
-        active = np.ones(E, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+        active = self._every if active is None else np.asarray(active, dtype=bool)
         hovering = self._hovering()
         start = self.positions.copy()
         ref = self.references(np.asarray(action).reshape(E, N, 3), hovering)
         noise = self._simulate(ref, active)
         self.vw_obs = self.log_vw[:, -1] + noise[:, -1]
-        diverged = ~np.isfinite(self.eta).all(axis=1).reshape(E, N)  # (E, N) per AUV
-        if diverged.any():
+        diverged = ~np.logical_and.reduce(np.isfinite(self.eta), axis=1).reshape(E, N)
+        if np.logical_or.reduce(diverged, axis=None):  # (= .all, .any: without their wrappers)
             self._sanitize()
         pos_sub = self.log_eta[..., :3].reshape(E, N, K, 3)
         positions = np.concatenate([start[:, :, None], pos_sub], axis=2)
@@ -531,7 +533,9 @@ class BatchedCore:
         info.pop("_events", None)
         w = self.cfg.weights
         info["reward_terms"] = terms
-        info["reward_weighted"] = {k: w.scale * getattr(w, k) * v for k, v in terms.items()}
+        weighted = info.pop("_weighted", None)  # a compiled task step's (same bits)
+        info["reward_weighted"] = weighted if weighted is not None else {
+            k: w.scale * getattr(w, k) * v for k, v in terms.items()}
         info["terminated_by"] = reasons
         info["time_s"] = self.time_s.copy()
         info["power_w"] = power_w
@@ -602,9 +606,13 @@ class BatchedCore:
         """Paper Eq. (5) for environments ``rows``: (len(rows), n_auvs, D) float32."""
         N, S = self.n_auvs, self.n_sonar
         R = rows.size
-        vidx = (rows[:, None] * N + np.arange(N)).reshape(-1)
-        eta = self.eta[vidx].reshape(R, N, 6)
-        nu = self.nu[vidx].reshape(R, N, 6)
+        if self._all_rows(rows):  # read-only views, no gathers
+            eta, nu = self.eta.reshape(R, N, 6), self.nu.reshape(R, N, 6)
+            vw = self.vw_obs.reshape(R, N, 3)
+        else:
+            vidx = (rows[:, None] * N + np.arange(N)).reshape(-1)
+            eta, nu = self.eta[vidx].reshape(R, N, 6), self.nu[vidx].reshape(R, N, 6)
+            vw = self.vw_obs[vidx].reshape(R, N, 3)
         sn = self.sensors
         goal_true = self._goal(rows)
         n_goal = goal_true.shape[1] if self._goal_is_target else 0
@@ -617,7 +625,7 @@ class BatchedCore:
         total = sum(need.values())
         z = np.zeros((R, total))
         if total:
-            standard_normal_rows(self.rngs.take(rows), z, np.ones(R, dtype=bool))
+            standard_normal_rows(self.rngs.take(rows), z, self._every[:R])
         cut, off = {}, 0
         for k, n in need.items():
             cut[k] = z[:, off:off + n]
@@ -653,7 +661,7 @@ class BatchedCore:
         sonar_ranges(np.ascontiguousarray(eta.reshape(R * N, 6)), self.beams, b.depth, b.x0,
                      b.y0, b.dx, b.dy, self.obstacles.center, self.obstacles.radius,
                      sn.sonar.max_range, sn.sonar.step, ranges, self._seabed_bounds)
-        m = _Measured(eta=eta, nu=nu, vw=self.vw_obs[vidx].reshape(R, N, 3), pos=pos_rep,
+        m = _Measured(eta=eta, nu=nu, vw=vw, pos=pos_rep,
                       goal=goal if goal.shape == (R, N, 3) else np.broadcast_to(goal, (R, N, 3)),
                       ranges=ranges.reshape(R, N, S),
                       task=np.asarray(self._task_obs(rows, eta, events), dtype=np.float64),
@@ -731,13 +739,15 @@ class BatchedCore:
         obs = np.concatenate(parts, axis=-1)
         return np.clip(np.nan_to_num(obs), -1.0, 1.0).astype(np.float32)
 
-    def _take(self, batch: Any, rows: NDArray[np.int64]) -> Any:
-        """:func:`_take_rows`, or ``batch`` itself when ``rows`` is every environment in order
-        (a single environment, every step): read-only callers need no copies."""
+    def _all_rows(self, rows: NDArray[np.int64]) -> bool:
+        """Whether ``rows`` is every environment in order (a single environment, every step)."""
         n = self.n_envs
-        if rows.size == n and (n == 1 or np.array_equal(rows, np.arange(n))):
-            return batch
-        return _take_rows(batch, rows)
+        return rows.size == n and (n == 1 or np.array_equal(rows, np.arange(n)))
+
+    def _take(self, batch: Any, rows: NDArray[np.int64]) -> Any:
+        """:func:`_take_rows`, or ``batch`` itself when ``rows`` is every environment in order:
+        read-only callers need no copies."""
+        return batch if self._all_rows(rows) else _take_rows(batch, rows)
 
     _goal_is_target: ClassVar[bool] = False
 
@@ -928,8 +938,7 @@ class DataCollectionCore(BatchedCore):
         return self.state.hovering
 
     def _goal(self, rows: NDArray[np.int64]) -> F64:
-        nodes = self.state.nodes.positions[rows]
-        return nodes[np.arange(rows.size)[:, None], self.state.targets[rows]]
+        return self.state.nodes.positions[rows[:, None], self.state.targets[rows]]
 
     def _task_step(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
                    power_w: F64, altitude: F64, positions: F64, culprits: NDArray[np.bool_],
@@ -937,7 +946,7 @@ class DataCollectionCore(BatchedCore):
         hovering_before = self.state.hovering
         step = (self._task_step_numba if self._backend("task_backend") == "numba"
                 else self._task_step_numpy)
-        state, events, terms, reward, self.metrics = step(
+        state, events, terms, reward, self.metrics, weighted = step(
             rng, start, end, seabed_end, power, power_w, altitude, positions, culprits, contact)
         if events.served.any():
             self.hold = np.where(events.served[..., None], end, self.hold)
@@ -946,7 +955,7 @@ class DataCollectionCore(BatchedCore):
         info = {"served": events.served, "served_node": events.served_node,
                 "hovering": state.hovering, "action_ignored": hovering_before,
                 "targets": state.targets.copy(), "overflows": events.overflows,
-                "_events": events}
+                "_events": events, "_weighted": weighted}
         return terms, reward, info
 
     def _task_step_numpy(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
@@ -959,7 +968,7 @@ class DataCollectionCore(BatchedCore):
         terms = dc.reward_terms(cfg, state, events, end, seabed_end, power_w, start, culprits)
         metrics = dc.update_metrics(cfg, self.metrics, events, power_w=power,
                                     altitude_m=altitude, positions=positions, contact=contact)
-        return state, events, terms, dc.reward(cfg, terms), metrics
+        return state, events, terms, dc.reward(cfg, terms), metrics, None
 
     def _task_step_numba(self, rng: Any, start: F64, end: F64, seabed_end: F64, power: F64,
                          power_w: F64, altitude: F64, positions: F64, culprits: NDArray[np.bool_],
@@ -996,13 +1005,14 @@ class DataCollectionCore(BatchedCore):
         metrics = dc.DataCollectionMetrics(CommonMetrics(fe[1], f[11], f[12], f[13], i[3]),
                                            i[4], ie[1])
         self._features = (events, feat)
-        return state, events, terms, f[10], metrics
+        weighted = dict(zip(tk.TERM_NAMES, f[14:21], strict=True))
+        return state, events, terms, f[10], metrics, weighted
 
     def _task_obs(self, rows: NDArray[np.int64], eta: F64, events: Any) -> F64:
         events = events if events is not None else self.last_events
         if self._features[0] is events:  # the compiled step computed these events' features
             feat = self._features[1]
-            return feat if rows.size == self.n_envs == 1 else feat[rows]
+            return feat if self._all_rows(rows) else feat[rows]
         return dc.task_features(self.cfg, self._take(self.state, rows), self._take(events, rows))
 
     def summary(self) -> dict[str, F64]:

@@ -414,8 +414,8 @@ def data_collection_step_drawing(next_double, states, active, rl_step_s, node_po
         active: (E,) rows that draw (the others get no arrivals).
         rl_step_s: the RL step [s]; the means are ``rates · rl_step_s``.
         node_pos, rates, *args: :func:`~auvlab.tasks.kernels.data_collection_step`'s arguments
-            after ``arrivals``... (``node_pos``, ``rates``, then from ``buffers_in`` on, with
-            the arrivals left out).
+            without ``arrivals`` (``node_pos``, ``rates``, then ``buffers_in``, ``targets_in``
+            and the rest in its order).
 
     Returns:
         ``(ok, outputs)``: ``ok`` is false when a mean lies outside NumPy's accepted range; then

@@ -60,7 +60,8 @@ def step_constants(cfg: DataCollectionConfig, n_sub: int) -> tuple[NDArray[np.fl
         link minimum distance [m], SL [dB], 10 k, Thorp α [dB/km], NL [dB], target distance
         weight [1/m], waypoint distance scale [m], area x, y [m], border margin [m], seabed and
         surface bands [m], safe distance [m], sub-step dt [s], danger altitude [m], K · dt [s];
-        ``w`` (8,): the weights in :data:`TERM_NAMES` order, then ``scale``.
+        ``w`` (15,): the weights in :data:`TERM_NAMES` order, ``scale``, then each term's
+        ``scale · λ_i`` (the factor of ``info["reward_weighted"]``).
     """
     link = cfg.link
     dt = cfg.rl_step_s / n_sub
@@ -72,8 +73,9 @@ def step_constants(cfg: DataCollectionConfig, n_sub: int) -> tuple[NDArray[np.fl
          cfg.area_y_m, cfg.border_margin_m, cfg.seabed_band_m, cfg.surface_band_m,
          cfg.safe_distance_m, dt, cfg.danger_altitude_m, n_sub * dt]
     w = cfg.weights
+    lam = [getattr(w, k) for k in TERM_NAMES]
     return (np.array(c, dtype=np.float64),
-            np.array([getattr(w, k) for k in TERM_NAMES] + [w.scale], dtype=np.float64))
+            np.array(lam + [w.scale] + [w.scale * x for x in lam], dtype=np.float64))
 
 
 @njit(inline="always", **_NJ)
@@ -214,7 +216,7 @@ def _retarget(e, node_pos, rates, buffers, end, c, ii, b, score):  # type: ignor
 @njit(inline="always", **_NJ)
 def _terms(e, i, node_pos, targets_in, start, end, seabed_end, power_w, culprits, c, w, f, b):  # type: ignore[no-untyped-def]
     """:func:`~auvlab.tasks.data_collection.reward_terms` and ``reward`` of AUV ``i`` of
-    environment ``e``, into ``f[3:11]``."""
+    environment ``e``, into ``f[3:11]``, and the weighted terms into ``f[14:21]``."""
     dscale, ax, ay, margin, s_band, f_band, safe = c[11], c[12], c[13], c[14], c[15], c[16], c[17]
     t = targets_in[e, i]
     nx, ny, nz = node_pos[e, t, 0], node_pos[e, t, 1], node_pos[e, t, 2]
@@ -245,6 +247,7 @@ def _terms(e, i, node_pos, targets_in, start, end, seabed_end, power_w, culprits
     tot = 0.0
     for k in range(7):
         tot = tot + w[k] * f[3 + k, e, i]
+        f[14 + k, e, i] = w[8 + k] * f[3 + k, e, i]
     f[10, e, i] = w[7] * tot
 
 
@@ -290,8 +293,9 @@ def data_collection_step(node_pos, rates, buffers_in, arrivals, targets_in, hove
         c, w: :func:`step_constants`.
 
     Returns:
-        ``buffers`` (E, M); ``f`` (14, E, N) float: hover_s, link rate, hover assigned, the 7
-        terms in :data:`TERM_NAMES` order, reward, energy_j, danger_time_s, distance_m;
+        ``buffers`` (E, M); ``f`` (21, E, N) float: hover_s, link rate, hover assigned, the 7
+        terms in :data:`TERM_NAMES` order, reward, energy_j, danger_time_s, distance_m, the 7
+        weighted terms ``scale · λ_i · R_i``;
         ``i`` (5, E, N) int64: targets, served_node, held_targets, collisions, served; ``b``
         (2, E, N) bool: served, retargeted; ``fe`` (2, E): time_s and the metrics' time_s;
         ``ie`` (2, E) int64: overflows and the metrics' overflows; ``feat`` (E, N, 3): the new
@@ -301,7 +305,7 @@ def data_collection_step(node_pos, rates, buffers_in, arrivals, targets_in, hove
     E, M = rates.shape
     N = targets_in.shape[1]
     buffers = np.empty((E, M))
-    f = np.zeros((14, E, N))
+    f = np.zeros((21, E, N))
     ii = np.empty((5, E, N), np.int64)
     b = np.zeros((2, E, N), np.bool_)
     fe = np.empty((2, E))
