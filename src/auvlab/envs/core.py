@@ -526,10 +526,13 @@ class BatchedCore:
         usv_follow(self.usv_xy, end, self.sensors.usv.max_speed * self.rl_dt, usv)
         self.usv_xy = usv
         truncated = (self.steps >= self.n_steps) & ~terminated
-        obs = np.zeros((E, N, self.obs_dim), dtype=np.float32)
         rows = active.nonzero()[0]
-        if rows.size:
-            obs[rows] = self._observe(rows, info.get("_events"))
+        if self._all_rows(rows):  # (_observe returns a new array)
+            obs = self._observe(rows, info.get("_events"))
+        else:
+            obs = np.zeros((E, N, self.obs_dim), dtype=np.float32)
+            if rows.size:
+                obs[rows] = self._observe(rows, info.get("_events"))
         info.pop("_events", None)
         w = self.cfg.weights
         info["reward_terms"] = terms
@@ -788,25 +791,23 @@ class BatchedCore:
     def _record_start(self) -> None:
         e = self.record_env
         assert e is not None
-        self._rec = {k: [] for k in ("t", "pos", "euler", "commands", "target", "usv",
+        self._rec = {k: [] for k in ("t", "pose", "commands", "target", "usv",
                                      "service_t", "service_node", "service_auv", "wave_t",
                                      "wave_eta")}
         self._record_sample(e)
 
     def _record_sample(self, e: int) -> None:
         N = self.n_auvs
-        eta = self.eta[e * N:(e + 1) * N]
         r = self._rec
-        r["t"].append(float(self.time_s[e]))
-        r["pos"].append(eta[:, :3].copy())
-        r["euler"].append(eta[:, 3:6].copy())
+        t = float(self.time_s[e])
+        r["t"].append(t)
+        r["pose"].append(self.eta[e * N:(e + 1) * N].copy())  # split in record()
         r["commands"].append(self.ua[e * N:(e + 1) * N].copy())
         r["usv"].append(self.usv_xy[e].copy())
         tgt = self._record_target(e)
         if tgt is not None:
             r["target"].append(tgt)
         sea = self.seas_obj[e]
-        t = float(self.time_s[e])
         # only the sample times: record() evaluates the surfaces not evaluated yet (this
         # episode's sea is fixed), so a step costs no wave sum and rendering every step stays O(T)
         if sea is not None and sea.waves is not None and (
@@ -842,6 +843,7 @@ class BatchedCore:
         r = self._rec
         b = self.bathy
         nx, ny = b.shape
+        pose = np.stack(r["pose"])
         meta = {"sea": self.opts.sea, "controller": self.opts.controller,
                 "n_auvs": self.n_auvs, "usbl": self.opts.usbl, "noise": self.opts.noise,
                 "episode_s": float(self.cfg.episode_s)}
@@ -849,8 +851,8 @@ class BatchedCore:
         kwargs: dict[str, Any] = dict(
             task=self.task_name,
             t=np.asarray(r["t"]),
-            pos=np.stack(r["pos"]),
-            euler=np.stack(r["euler"]),
+            pos=np.ascontiguousarray(pose[..., :3]),
+            euler=np.ascontiguousarray(pose[..., 3:6]),
             seabed_x=b.x0 + b.dx * np.arange(nx),
             seabed_y=b.y0 + b.dy * np.arange(ny),
             seabed_depth=b.depth.T,
