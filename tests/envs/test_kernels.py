@@ -19,6 +19,7 @@ from auvlab.sim.terrain import (
 )
 from auvlab.sim.vehicle.params import Remus100Params
 from auvlab.sim.vehicle.remus100 import VehicleState
+from conftest import assert_libm_bits
 
 
 @pytest.mark.parametrize("terrain", ["data-collection", "tracking"])
@@ -211,10 +212,11 @@ def test_reference_kernel_equals_numpy_references() -> None:
         core.hold = core.eta[:, :3].reshape(50, 3, 3) + rng.normal(0.0, 9.0, (50, 3, 3))
         core.hold.reshape(-1, 3)[::7, :2] = core.eta[::7, :2]  # on the hold point: heading kept
         ref = core._references_numpy(action, hovering)
-        assert core.references(action, hovering).tobytes() == ref.tobytes()
+        assert_libm_bits(core.references(action, hovering), ref)  # atan2, hypot
         rpm = ref[hovering.reshape(-1), 2]
         partial += int(((rpm > 0.0) & (rpm < core.opts.station.rpm_max)).sum())
     assert partial > 100  # station rpm between its bounds: the distance's bits count
+
 
 @pytest.mark.parametrize("n_auvs", [1, 2, 5, 16])
 def test_usv_kernel_equals_usv_step(n_auvs: int) -> None:

@@ -4,17 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from numpy._core._multiarray_umath import __cpu_features__
 
 from auvlab.envs.vector import DataCollectionVectorEnv
 from auvlab.errors import ConfigError
 from auvlab.tasks import data_collection as dc
 from auvlab.tasks.kernels import TERM_NAMES
 from auvlab.tasks.metrics import CommonMetrics
-
-# With AVX-512 numpy's log10/log2/pow are its own SIMD code, which may differ from libm's
-# (the kernel's) in the last bit: the link rate is then held to one ulp (see auvlab.tasks.kernels)
-LIBM_LINK_RATE = not __cpu_features__.get("AVX512_SKX", False)
+from conftest import NUMPY_USES_LIBM, assert_libm_bits
 
 
 class _Arrivals:
@@ -58,6 +54,8 @@ def _random_step(rng: np.random.Generator, core, nan: bool = False):  # type: ig
     end = np.where(near[..., None], pos[np.arange(E)[:, None], targets] + off, end)
     close = rng.random(E) < 0.3
     end[close, -1] = end[close, 0] + rng.normal(0.0, 4.0, (int(close.sum()), 3))
+    huddle = rng.random(E) < 0.2  # every AUV near the first: many intrusions to sum
+    end[huddle] = end[huddle, :1] + rng.normal(0.0, 4.0, (int(huddle.sum()), N, 3))
     arrivals = rng.poisson(rates)
     ei, ai = np.nonzero(rng.random((E, N)) < 0.1)
     buffers[ei, targets[ei, ai]] = 0.0
@@ -110,7 +108,7 @@ def _check(fast: dict[str, np.ndarray], ref: dict[str, np.ndarray], nan: bool) -
     for k, a in ref.items():
         b = fast[k]
         assert a.dtype == b.dtype and a.shape == b.shape, k
-        if k == "event_link_rate_bps" and not LIBM_LINK_RATE:
+        if k == "event_link_rate_bps" and not NUMPY_USES_LIBM:
             np.testing.assert_array_max_ulp(a, b, maxulp=1)
         elif nan:  # NaN where numpy has NaN (the sign bit of a NaN may differ)
             np.testing.assert_array_equal(a, b, err_msg=k)
@@ -119,7 +117,7 @@ def _check(fast: dict[str, np.ndarray], ref: dict[str, np.ndarray], nan: bool) -
 
 
 @pytest.mark.parametrize("nan", [False, True])
-@pytest.mark.parametrize(("n_envs", "n_auvs"), [(1, 2), (2, 3), (7, 1), (64, 2)])
+@pytest.mark.parametrize(("n_envs", "n_auvs"), [(1, 2), (2, 3), (7, 1), (64, 2), (5, 9)])
 def test_compiled_step_equals_numpy_step(n_envs: int, n_auvs: int, nan: bool) -> None:
     """Every output of the compiled step (state, events, each reward term, the reward, the
     metrics, the weighted terms, the task features) has numpy's bytes, over random states
@@ -127,7 +125,7 @@ def test_compiled_step_equals_numpy_step(n_envs: int, n_auvs: int, nan: bool) ->
     core = DataCollectionVectorEnv(num_envs=n_envs, n_auvs=n_auvs).core
     rng = np.random.default_rng(n_envs * 10 + n_auvs + nan)
     seen = {"served": 0, "zero_hover": 0, "retargeted": 0, "hovering": 0}
-    for _ in range(12):
+    for _ in range(max(12, 120 // n_envs)):  # enough AUV-steps for every branch
         arrivals, args = _random_step(rng, core, nan)
         state0, metrics0 = core.state, core.metrics
         with np.errstate(all="ignore"):
@@ -135,8 +133,9 @@ def test_compiled_step_equals_numpy_step(n_envs: int, n_auvs: int, nan: bool) ->
         assert core.state is state0 and core.metrics is metrics0  # neither path mutates
         fast = core._task_step_numba(arrivals, *args)
         _check(_flatten(fast), _flatten(ref), nan)
-        assert core._features[0] is fast[1]  # o_task of these events, for the observation
-        _check({"o_task": core._features[1]},
+        # o_task of this state and these events, for the observation
+        assert core._features[0] is fast[0] and core._features[1] is fast[1]
+        _check({"o_task": core._features[2]},
                {"o_task": dc.task_features(core.cfg, ref[0], ref[1])}, nan)
         ev = ref[1]
         seen["served"] += int(ev.served.sum())
@@ -148,18 +147,25 @@ def test_compiled_step_equals_numpy_step(n_envs: int, n_auvs: int, nan: bool) ->
     assert tuple(ref[2]) == TERM_NAMES
 
 
-def test_environment_runs_the_same_episode_on_both_backends() -> None:
+@pytest.mark.parametrize(("n_envs", "n_auvs", "task", "steps"), [
+    (4, 2, {"service_radius_m": 70.0}, 45),  # arrivals drawn in the step's kernel
+    (34, 2, {"service_radius_m": 70.0}, 12),  # >= PARALLEL_ROWS: threaded arrivals first
+    (2, 9, {"safe_distance_m": 150.0}, 8),  # 9 intrusions per AUV: a pairwise sum
+    (1, 2, {"control_step_s": 0.005}, 4),  # 200 sub-steps: sums split in halves
+])
+def test_environment_runs_the_same_episode_on_both_backends(
+        n_envs: int, n_auvs: int, task: dict, steps: int) -> None:
     """Observations, rewards, flags and every info field are the same bytes with the compiled
     task step and with the numpy one, through services, hovers, retargets and autoresets (a
     wide service radius makes them frequent)."""
     runs = []
     for backend in ("numba", "numpy"):
-        env = DataCollectionVectorEnv(num_envs=4, sea="es", n_auvs=2, episode_s=30.0,
-                                      task={"service_radius_m": 70.0})
+        env = DataCollectionVectorEnv(num_envs=n_envs, sea="es", n_auvs=n_auvs, episode_s=30.0,
+                                      task=task)
         env.core.task_backend = backend
         rng = np.random.default_rng(2)
         out = [env.reset(seed=11)]
-        for _ in range(45):
+        for _ in range(steps):
             out.append(env.step(rng.uniform(-1.0, 1.0, env.action_space.shape)))
         runs.append(out)
     served = 0
@@ -168,8 +174,6 @@ def test_environment_runs_the_same_episode_on_both_backends() -> None:
             if isinstance(x, dict):
                 assert x.keys() == y.keys()
                 for k in x:
-                    if k.startswith("_"):
-                        continue
                     xv, yv = x[k], y[k]
                     if isinstance(xv, dict):
                         for kk in xv:
@@ -179,7 +183,10 @@ def test_environment_runs_the_same_episode_on_both_backends() -> None:
                 served += int(np.sum(x.get("served", 0)))
             else:
                 assert np.asarray(x).tobytes() == np.asarray(y).tobytes()
-    assert served >= 5
+    if "service_radius_m" in task:
+        assert served >= 5
+    if "safe_distance_m" in task:
+        assert (runs[0][-1][-1]["reward_terms"]["collision"] < 0.0).all()
 
 
 def test_unknown_task_backend_names_the_attribute() -> None:
@@ -227,8 +234,8 @@ def test_compiled_drag_fit_power_equals_numpy_model(hover_rows: int) -> None:
     hv[rng.choice(64, hover_rows, replace=False)] = True
     ref = drag_fit_power(params, speed, hv[:, None])
     p, mean = compiled(speed, hv, drag_fit_constants(params))
-    assert p.tobytes() == ref.tobytes()
-    assert mean.tobytes() == ref.mean(axis=-1).tobytes()
+    assert_libm_bits(p, ref)  # pow(V, 3)
+    assert_libm_bits(mean, ref.mean(axis=-1))
 
 
 def test_a_mean_numpy_refuses_gets_numpys_error() -> None:
@@ -238,3 +245,21 @@ def test_a_mean_numpy_refuses_gets_numpys_error() -> None:
     env.reset(seed=0)
     with pytest.raises(ValueError, match="lam value too large"):
         env.step(np.zeros(env.action_space.shape))
+
+
+def test_compiled_sum_and_extrema_are_numpys() -> None:
+    """The kernels' sum is ``np.add.reduce`` to the bit at every length (pairwise blocks, halves
+    above 128 items, strided views, all -0.0), and their max/min are ``np.maximum``/``np.minimum``
+    on NaN, infinities and signed-zero ties."""
+    from auvlab.tasks.kernels import _max, _min, _sum
+
+    rng = np.random.default_rng(0)
+    for n in [*range(0, 300), 1000, 1023, 5000]:
+        x = rng.normal(size=2 * n) * 10.0 ** rng.uniform(-5, 5, 2 * n)
+        for a in (x[:n], x[::2], -0.0 * np.abs(x[:n])):
+            assert np.float64(_sum(a)).tobytes() == np.add.reduce(a).tobytes(), n
+    vals = [0.0, -0.0, 1.0, -1.0, np.nan, -np.nan, np.inf, -np.inf]
+    for a in vals:
+        for b in vals:
+            assert np.float64(_max(a, b)).tobytes() == np.maximum(a, b).tobytes()
+            assert np.float64(_min(a, b)).tobytes() == np.minimum(a, b).tobytes()

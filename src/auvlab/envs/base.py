@@ -98,8 +98,9 @@ class AuvlabEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 def _first(info: dict[str, Any]) -> dict[str, Any]:
     """Environment 0's slice of a batched info dict.
 
-    Array entries are views: every array of a step's info is made for that step and never
-    written again (the core keeps no reference it writes in place), so no copy is needed.
+    Array entries are views, not copies: every array of a step's info is made for that step
+    and the core never writes it again, so the values stay as returned. They are to be read,
+    as the VectorEnv's info arrays: some are also held by the core.
     """
     out: dict[str, Any] = {}
     for k, v in info.items():

@@ -208,6 +208,9 @@ class BatchedCore:
 
     task_name: ClassVar[str]
     task_features_n: ClassVar[int] = 3
+    observation_backend: str = "numba"
+    """'numba': the compiled Eq. (5) assembly; 'numpy': its reference (for tests). Set on an
+    instance to switch one core."""
 
     def __init__(self, n_envs: int, options: EnvOptions) -> None:
         if n_envs < 1:
@@ -257,9 +260,6 @@ class BatchedCore:
         # the sonar's skip bounds are computed once, so the grid must not change under them
         self.bathy.depth.setflags(write=False)
         self._seabed_bounds = seabed_bounds(self.bathy.depth, self.bathy.dx, self.bathy.dy)
-        #: "numba" (the compiled assembly) or "numpy" (its reference, for tests)
-        self.observation_backend = "numba"
-        self._drag_fit: tuple[Any, ...] = (None,)
         self._every = np.ones(n_envs, dtype=bool)  # "every environment" masks (never written)
         self._every.setflags(write=False)
         a, st = options.action, options.station
@@ -473,10 +473,9 @@ class BatchedCore:
         energy = self.cfg.energy
         speed = self.log_speed
         if energy.model == "drag_fit":
-            if self._drag_fit[0] is not energy:  # the constants of the model in use
-                self._drag_fit = (energy, tk.drag_fit_constants(energy))
             p, mean = tk.drag_fit_power(speed, np.asarray(hovering, bool).reshape(E * N),
-                                        self._drag_fit[1])
+                                        self._constants("_drag_fit", energy,
+                                                        lambda: tk.drag_fit_constants(energy)))
             return p.reshape(E, N, K), mean.reshape(E, N)
         from auvlab.sim.vehicle.remus100 import _propeller  # see report: make it public
 
@@ -609,7 +608,7 @@ class BatchedCore:
         """Paper Eq. (5) for environments ``rows``: (len(rows), n_auvs, D) float32."""
         N, S = self.n_auvs, self.n_sonar
         R = rows.size
-        if self._all_rows(rows):  # read-only views, no gathers
+        if self._all_rows(rows):  # views (only read here), no gathers
             eta, nu = self.eta.reshape(R, N, 6), self.nu.reshape(R, N, 6)
             vw = self.vw_obs.reshape(R, N, 3)
         else:
@@ -673,6 +672,15 @@ class BatchedCore:
         if self._backend("observation_backend") == "numba":
             return self._assemble_numba(m)
         return self._assemble_numpy(m)
+
+    def _constants(self, name: str, model: Any, make: Any) -> Any:
+        """A kernel's constants for ``model`` (a frozen config), made by ``make()`` once and kept
+        in attribute ``name`` until the core's config holds another model."""
+        held = getattr(self, name, None)
+        if held is None or held[0] is not model:
+            held = (model, make())
+            setattr(self, name, held)
+        return held[1]
 
     def _backend(self, name: str) -> str:
         """The value of the backend switch ``name``: 'numba' (compiled) or 'numpy' (reference)."""
@@ -896,14 +904,15 @@ class DataCollectionCore(BatchedCore):
     def _area(self) -> tuple[float, float]:
         return float(self.cfg.area_x_m), float(self.cfg.area_y_m)
 
-    task_backend = "numba"
+    task_backend: str = "numba"
     """'numba': the task step in one compiled call (:mod:`auvlab.tasks.kernels`); 'numpy': the
-    :mod:`auvlab.tasks.data_collection` functions it reproduces bit for bit."""
+    :mod:`auvlab.tasks.data_collection` functions it reproduces bit for bit. Set on an instance
+    to switch one core."""
 
     def _alloc(self) -> None:
         super()._alloc()
-        self._step_constants: tuple[Any, ...] = (None,)
-        self._features: tuple[Any, ...] = (None,)  # (events, their o_task) of the compiled step
+        # (state, events, their o_task) of the compiled step
+        self._features: tuple[Any, ...] = (None, None, None)
         E, N = self.n_envs, self.n_auvs
         M = self.cfg.n_nodes
         self.state = dc.DataCollectionState(
@@ -982,9 +991,8 @@ class DataCollectionCore(BatchedCore):
         (:func:`~auvlab.envs.kernels.data_collection_step_drawing`), else by the threaded
         :func:`~auvlab.envs.draws.poisson_rows`."""
         cfg, st, m = self.cfg, self.state, self.metrics
-        if self._step_constants[0] is not cfg:  # the constants of the config in use
-            self._step_constants = (cfg, *tk.step_constants(cfg, self.n_sub))
-        _, c, w = self._step_constants
+        c, w = self._constants("_step_constants", cfg,
+                               lambda: tk.step_constants(cfg, self.n_sub))
         nodes, mc = st.nodes, m.common
         rest = (st.targets, st.hover_s, st.time_s, start, end, seabed_end, power_w, power,
                 altitude, positions, culprits, contact, mc.time_s, mc.energy_j, mc.danger_time_s,
@@ -1006,14 +1014,14 @@ class DataCollectionCore(BatchedCore):
         terms = dict(zip(tk.TERM_NAMES, f[3:10], strict=True))
         metrics = dc.DataCollectionMetrics(CommonMetrics(fe[1], f[11], f[12], f[13], i[3]),
                                            i[4], ie[1])
-        self._features = (events, feat)
+        self._features = (state, events, feat)
         weighted = dict(zip(tk.TERM_NAMES, f[14:21], strict=True))
         return state, events, terms, f[10], metrics, weighted
 
     def _task_obs(self, rows: NDArray[np.int64], eta: F64, events: Any) -> F64:
         events = events if events is not None else self.last_events
-        if self._features[0] is events:  # the compiled step computed these events' features
-            feat = self._features[1]
+        st, ev, feat = self._features
+        if st is self.state and ev is events:  # the compiled step computed these features
             return feat if self._all_rows(rows) else feat[rows]
         return dc.task_features(self.cfg, self._take(self.state, rows), self._take(events, rows))
 

@@ -49,7 +49,7 @@ from numba.extending import intrinsic
 from numpy.typing import NDArray
 
 __all__ = ["COMPILED_NORMAL_ROWS", "NORMAL_FILL_COMPILED", "PARALLEL_ROWS", "RowGenerators",
-           "poisson_rows", "standard_normal_rows"]
+           "poisson_rows", "standard_normal_rows", "poisson_row", "valid_means"]
 
 #: Active rows from which the draws run on numba's threads (below, one thread: a parallel
 #: launch costs more than a few rows of draws).
@@ -143,7 +143,7 @@ def _poisson(fn: int, st: int, lam: float) -> int:
 
 
 @njit(cache=True)
-def _valid_lam(lam, active):  # type: ignore[no-untyped-def]
+def valid_means(lam, active):  # type: ignore[no-untyped-def]
     """Whether every active row's means lie in NumPy's accepted [0, _LAM_MAX] (NaN does not)."""
     for e in range(lam.shape[0]):
         if active[e]:
@@ -154,7 +154,10 @@ def _valid_lam(lam, active):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def _poisson_row(fns, states, lam, out, e):  # type: ignore[no-untyped-def]
+def poisson_row(fns, states, lam, out, e):  # type: ignore[no-untyped-def]
+    """Row ``e`` of ``out`` as ``Generator.poisson(lam[e])`` of the generator whose
+    ``next_double`` and state addresses are ``fns[e]``, ``states[e]`` (compiled callers: the
+    means must be :func:`valid_means`)."""
     for i in range(lam.shape[1]):
         out[e, i] = _poisson(fns[e], states[e], lam[e, i])
 
@@ -165,14 +168,14 @@ def _poisson_row(fns, states, lam, out, e):  # type: ignore[no-untyped-def]
 def _poisson_rows_serial(fns, states, lam, active, out):  # type: ignore[no-untyped-def]
     for e in range(lam.shape[0]):
         if active[e]:
-            _poisson_row(fns, states, lam, out, e)
+            poisson_row(fns, states, lam, out, e)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def _poisson_rows_parallel(fns, states, lam, active, out):  # type: ignore[no-untyped-def]
     for e in prange(lam.shape[0]):
         if active[e]:
-            _poisson_row(fns, states, lam, out, e)
+            poisson_row(fns, states, lam, out, e)
 
 
 def _pick(serial: Any, parallel: Any, gens: RowGenerators, rows: NDArray[np.int64]) -> Any:
@@ -302,7 +305,7 @@ def poisson_rows(gens: Sequence[np.random.Generator], lam: NDArray[np.float64],
     if not rows.size:
         return out
     flat = np.ascontiguousarray(lam.reshape(lam.shape[0], -1))
-    if not _valid_lam(flat, active):
+    if not valid_means(flat, active):
         for e in rows:  # invalid: NumPy's own draw raises its error message
             out[e] = gens[e].poisson(lam[e])
         return out

@@ -23,7 +23,13 @@ rotations, quaternion with IMU noise, scaling, other AUVs); its numpy reference 
 ``BatchedCore._assemble_numpy``. It replaces about 30 small numpy calls per step (``auvlab
 bench env``: the single environment 1.38x faster together with the sonar change).
 
-``tests/envs/test_kernels.py`` holds each kernel equal to its numpy reference.
+:func:`action_references` (paper Eq. (6) and station keeping) and :func:`usv_follow` (the USV's
+move) are small NumPy pieces of every step compiled; :func:`data_collection_step_drawing` draws a
+few environments' Poisson arrivals and runs :func:`auvlab.tasks.kernels.data_collection_step` on
+them in the same call.
+
+``tests/envs/test_kernels.py`` holds each kernel equal to its numpy reference (the task step's:
+``tests/tasks/test_task_kernels.py``).
 """
 
 from __future__ import annotations
@@ -44,7 +50,7 @@ from auvlab.control.base import (
     REF_Z,
 )
 from auvlab.control.ideal import ideal_substep
-from auvlab.envs.draws import _poisson_row, _valid_lam
+from auvlab.envs.draws import poisson_row, valid_means
 from auvlab.sim.sea.kernels import water_velocity_point
 from auvlab.sim.vehicle.kernels import attitude_trig, substep_trig
 from auvlab.tasks.kernels import data_collection_step
@@ -423,11 +429,11 @@ def data_collection_step_drawing(next_double, states, active, rl_step_s, node_po
     """
     lam = rates * rl_step_s
     arrivals = np.zeros(lam.shape, dtype=np.int64)
-    ok = _valid_lam(lam, active)
+    ok = valid_means(lam, active)
     if ok:
         for e in range(lam.shape[0]):
             if active[e]:
-                _poisson_row(next_double, states, lam, arrivals, e)
+                poisson_row(next_double, states, lam, arrivals, e)
     return ok, data_collection_step(node_pos, rates, args[0], arrivals, *args[1:])
 
 

@@ -3,8 +3,9 @@ for bit its numpy reference.
 
 :func:`data_collection_step` is, for a whole batch in one pass,
 :func:`auvlab.tasks.data_collection.step` (given the Poisson arrivals, drawn before the call),
-:func:`~auvlab.tasks.data_collection.reward_terms`, :func:`~auvlab.tasks.data_collection.reward`
-and :func:`~auvlab.tasks.data_collection.update_metrics`. Those numpy functions stay the
+:func:`~auvlab.tasks.data_collection.reward_terms`, :func:`~auvlab.tasks.data_collection.reward`,
+:func:`~auvlab.tasks.data_collection.update_metrics` and the new state's
+:func:`~auvlab.tasks.data_collection.task_features`. Those numpy functions stay the
 reference and the definition of every rule; ``DataCollectionCore.task_backend = "numpy"`` runs
 them. The numpy step makes ~150 small array calls (~250 µs for one environment); this makes one.
 
@@ -13,15 +14,22 @@ Why every operation is spelled out: the environments promise the same numbers on
 uses, and ``tests/tasks/test_task_kernels.py`` holds the two equal byte for byte on finite inputs:
 
 * distances are :func:`auvlab.tasks.rewards.distances` (``einsum``): ``√((x² + z²) + y²)``;
-* sums over an axis are numpy's pairwise sum (eight accumulators from eight items on), started
-  from the identity 0.0; path segments are :func:`auvlab.tasks.rewards.norm`'s ``(x² + y²) + z²``;
-* ``np.maximum``/``np.minimum`` propagate NaN; ``np.argmax`` takes the first maximum (or NaN);
-* the link rate calls libm's ``log10``, ``pow`` and ``log2`` in numpy's order. NumPy calls the
-  same libm functions on x86-64 without AVX-512; with AVX-512 its own SIMD versions may differ in
-  the last bit (the test then says so rather than fail on the link rate alone).
+* every sum over an axis (the sub-steps' power and path, the AUVs' intrusions) is numpy's
+  pairwise sum (in order below 8 items, eight accumulators up to 128, halves above) after the
+  identity 0.0; path segments are :func:`auvlab.tasks.rewards.norm`'s ``(x² + y²) + z²``;
+* ``np.maximum``/``np.minimum`` propagate NaN and return their second operand on a tie (the
+  sign of a zero); ``np.argmax`` takes the first maximum (or NaN);
+* the link rate calls libm's ``log10``, ``pow`` and ``log2`` in numpy's order, and the drag-fit
+  power libm's ``pow(V, 3)`` (``V·V·V`` differs in the last bit). NumPy calls the same libm
+  functions on x86-64 without AVX-512; with AVX-512 it may use its own SIMD versions, which can
+  differ in the last bit, and the tests then allow one ulp there.
 
 NaN inputs (a diverged vehicle, which the environment resets to finite values before the task
 sees it) give NaN where numpy gives NaN, possibly with another sign bit.
+
+:func:`~auvlab.envs.kernels.data_collection_step_drawing` compiles :func:`data_collection_step`
+into itself, and numba's disk cache checks only each function's own file: after editing this
+module, clear the caches (``find src -name '*.nb[ic]' -delete``, see the README).
 
 Two smaller kernels serve both tasks' environments, each step: :func:`auv_contact`
 (:func:`auvlab.tasks.metrics.auv_contact`) and :func:`drag_fit_power`
@@ -79,21 +87,23 @@ def step_constants(cfg: DataCollectionConfig, n_sub: int) -> tuple[NDArray[np.fl
 
 
 @njit(inline="always", **_NJ)
-def _max(a, b):  # type: ignore[no-untyped-def]  # np.maximum
+def _max(a, b):  # type: ignore[no-untyped-def]
+    """np.maximum: NaN propagates; on a tie (0.0, -0.0) the second operand, as numpy's."""
     if a != a:
         return a
     if b != b:
         return b
-    return a if a >= b else b
+    return a if a > b else b
 
 
 @njit(inline="always", **_NJ)
-def _min(a, b):  # type: ignore[no-untyped-def]  # np.minimum
+def _min(a, b):  # type: ignore[no-untyped-def]
+    """np.minimum: NaN propagates; on a tie the second operand, as numpy's."""
     if a != a:
         return a
     if b != b:
         return b
-    return a if a <= b else b
+    return a if a < b else b
 
 
 @njit(inline="always", **_NJ)
@@ -111,37 +121,79 @@ def _dist3(ax, ay, az, bx, by, bz):  # type: ignore[no-untyped-def]
     return math.sqrt((x * x + z * z) + y * y)
 
 
-@njit(**_NJ)
-def _sum(a):  # type: ignore[no-untyped-def]
-    """``np.add.reduce`` of a 1-D float array: 0.0 + numpy's pairwise sum (up to 128 items;
-    numpy splits longer blocks in halves, which this raises on rather than get wrong)."""
-    n = a.shape[0]
+@njit(inline="always", **_NJ)
+def _block(a, lo, n):  # type: ignore[no-untyped-def]
+    """numpy's ``pairwise_sum`` of ``a[lo:lo + n]``, n <= 128: in order below 8 items, else eight
+    accumulators."""
     if n < 8:
-        res = 0.0
-        for i in range(n):
+        res = -0.0
+        for i in range(lo, lo + n):
             res += a[i]
-        return 0.0 + res
-    if n > 128:
-        raise ValueError("more than 128 sub-steps per RL step")
-    r0, r1, r2, r3 = a[0], a[1], a[2], a[3]
-    r4, r5, r6, r7 = a[4], a[5], a[6], a[7]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
     i = 8
     m = n - n % 8
     while i < m:
-        r0 += a[i]
-        r1 += a[i + 1]
-        r2 += a[i + 2]
-        r3 += a[i + 3]
-        r4 += a[i + 4]
-        r5 += a[i + 5]
-        r6 += a[i + 6]
-        r7 += a[i + 7]
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
         i += 8
     res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
     while i < n:
-        res += a[i]
+        res += a[lo + i]
         i += 1
-    return 0.0 + res
+    return res
+
+
+@njit(**_NJ)
+def _pairwise(a):  # type: ignore[no-untyped-def]
+    """numpy's ``pairwise_sum`` of a 1-D array: above 128 items, the sum of its two halves (the
+    first rounded down to a multiple of 8), each summed so. numpy recurses; this walks the same
+    tree with an explicit stack (a recursive function does not survive numba's disk cache)."""
+    n = a.shape[0]
+    if n <= 128:
+        return _block(a, 0, n)
+    lo = np.empty(64, np.int64)  # frames: block start, length, phase, the halves' sums
+    size = np.empty(64, np.int64)
+    phase = np.zeros(64, np.int64)
+    left = np.empty(64)
+    sp = 0
+    lo[0], size[0] = 0, n
+    v = 0.0
+    while True:
+        if size[sp] <= 128 or phase[sp] == 2:
+            if size[sp] <= 128:
+                v = _block(a, lo[sp], size[sp])
+            else:
+                v = left[sp] + v  # v: the right half's sum, just returned
+            sp -= 1
+            if sp < 0:
+                return v
+            if phase[sp] == 1:  # the left half returned: go right
+                left[sp] = v
+                half = size[sp] // 2
+                half -= half % 8
+                phase[sp] = 2
+                sp += 1
+                lo[sp], size[sp], phase[sp] = lo[sp - 1] + half, size[sp - 1] - half, 0
+            continue
+        half = size[sp] // 2  # phase 0: go left
+        half -= half % 8
+        phase[sp] = 1
+        sp += 1
+        lo[sp], size[sp], phase[sp] = lo[sp - 1], half, 0
+
+
+@njit(**_NJ)
+def _sum(a):  # type: ignore[no-untyped-def]
+    """``np.add.reduce`` of a 1-D float array: the identity 0.0 plus numpy's pairwise sum."""
+    return 0.0 + _pairwise(a)
 
 
 @njit(inline="always", **_NJ)
@@ -214,7 +266,8 @@ def _retarget(e, node_pos, rates, buffers, end, c, ii, b, score):  # type: ignor
 
 
 @njit(inline="always", **_NJ)
-def _terms(e, i, node_pos, targets_in, start, end, seabed_end, power_w, culprits, c, w, f, b):  # type: ignore[no-untyped-def]
+def _terms(e, i, node_pos, targets_in, start, end, seabed_end, power_w, culprits, c, w, f, b,  # type: ignore[no-untyped-def]
+           row):
     """:func:`~auvlab.tasks.data_collection.reward_terms` and ``reward`` of AUV ``i`` of
     environment ``e``, into ``f[3:11]``, and the weighted terms into ``f[14:21]``."""
     dscale, ax, ay, margin, s_band, f_band, safe = c[11], c[12], c[13], c[14], c[15], c[16], c[17]
@@ -238,11 +291,10 @@ def _terms(e, i, node_pos, targets_in, start, end, seabed_end, power_w, culprits
     alt = seabed_end[e, i] - pz
     near = alt < pz
     f[7, e, i] = _neg(_max((s_band if near else f_band) - (alt if near else pz), 0.0))
-    acc = 0.0
-    for j in range(end.shape[1]):
+    for j in range(end.shape[1]):  # summed as numpy sums the row (pairwise from 8 AUVs on)
         dij = _dist3(px, py, pz, end[e, j, 0], end[e, j, 1], end[e, j, 2])
-        acc += _max(safe - dij, 0.0) * (0.0 if i == j else 1.0)
-    f[8, e, i] = _neg(0.0 + acc)
+        row[j] = _max(safe - dij, 0.0) * (0.0 if i == j else 1.0)
+    f[8, e, i] = _neg(_sum(row))
     f[9, e, i] = -1.0 if culprits[e, i] else 0.0
     tot = 0.0
     for k in range(7):
@@ -312,6 +364,7 @@ def data_collection_step(node_pos, rates, buffers_in, arrivals, targets_in, hove
     ie = np.empty((2, E), np.int64)
     feat = np.empty((E, N, 3))
     fill = np.empty(N)
+    row = np.empty(N)
     score = np.empty(M)
     seg = np.empty(power.shape[2])
     for e in range(E):
@@ -330,7 +383,7 @@ def data_collection_step(node_pos, rates, buffers_in, arrivals, targets_in, hove
         fe[0, e] = time_in[e] + c[0]
         for i in range(N):
             _terms(e, i, node_pos, targets_in, start, end, seabed_end, power_w, culprits, c, w,
-                   f, b)
+                   f, b, row)
             _metrics(e, i, power, altitude, positions, contact, m_energy, m_danger, m_dist,
                      m_coll, m_served, c, f, ii, b, seg)
             feat[e, i, 0] = 2.0 * (buffers[e, ii[0, e, i]] / cap) - 1.0
