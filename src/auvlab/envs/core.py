@@ -80,7 +80,6 @@ from auvlab.tasks import kernels as tk
 from auvlab.tasks import observation as ob
 from auvlab.tasks import target_tracking as tt
 from auvlab.tasks.energy import shaft_power_from_torque
-from auvlab.tasks.metrics import CommonMetrics
 from auvlab.tasks.rewards import clip, norm
 from auvlab.viz.record import EpisodeRecord
 
@@ -1007,16 +1006,9 @@ class DataCollectionCore(BatchedCore):
             arrivals = rng.poisson(nodes.rates * cfg.rl_step_s)
             out = tk.data_collection_step(nodes.positions, nodes.rates, nodes.buffers, arrivals,
                                           *rest)
-        buffers, f, i, b, fe, ie, feat = out
-        state = dc.DataCollectionState(dc.NodeField(nodes.positions, nodes.rates, buffers),
-                                       i[0], f[0], fe[0])
-        events = dc.DataCollectionEvents(b[0], i[1], f[1], f[2], b[1], ie[0], i[2])
-        terms = dict(zip(tk.TERM_NAMES, f[3:10], strict=True))
-        metrics = dc.DataCollectionMetrics(CommonMetrics(fe[1], f[11], f[12], f[13], i[3]),
-                                           i[4], ie[1])
+        state, events, terms, reward, metrics, weighted, feat = tk.unpack_step(nodes, out)
         self._features = (state, events, feat)
-        weighted = dict(zip(tk.TERM_NAMES, f[14:21], strict=True))
-        return state, events, terms, f[10], metrics, weighted
+        return state, events, terms, reward, metrics, weighted
 
     def _task_obs(self, rows: NDArray[np.int64], eta: F64, events: Any) -> F64:
         events = events if events is not None else self.last_events

@@ -40,16 +40,25 @@ for one environment.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
 from auvlab.tasks.acoustics import noise_level, source_level, thorp_absorption
-from auvlab.tasks.data_collection import DataCollectionConfig, RewardWeights
+from auvlab.tasks.data_collection import (
+    DataCollectionConfig,
+    DataCollectionEvents,
+    DataCollectionMetrics,
+    DataCollectionState,
+    NodeField,
+    RewardWeights,
+)
 from auvlab.tasks.energy import EnergyParams
+from auvlab.tasks.metrics import CommonMetrics
 
-__all__ = ["TERM_NAMES", "step_constants", "data_collection_step", "auv_contact",
+__all__ = ["TERM_NAMES", "step_constants", "data_collection_step", "unpack_step", "auv_contact",
            "drag_fit_constants", "drag_fit_power"]
 
 TERM_NAMES: tuple[str, ...] = tuple(k for k in RewardWeights.model_fields if k != "scale")
@@ -57,6 +66,17 @@ TERM_NAMES: tuple[str, ...] = tuple(k for k in RewardWeights.model_fields if k !
 :class:`~auvlab.tasks.data_collection.RewardWeights`), the order the weighted sum adds them in."""
 
 _NJ = {"cache": True, "error_model": "numpy"}
+
+# Rows of data_collection_step's float block ``f`` (E, N each) and int block ``ii``; the kernel
+# writes them, :func:`unpack_step` reads them: nothing else indexes the blocks.
+F_HOVER, F_RATE, F_HOVER_ASSIGNED = 0, 1, 2
+F_TERMS = 3  # the 7 terms, TERM_NAMES order
+F_REWARD = 10
+F_ENERGY, F_DANGER, F_DISTANCE = 11, 12, 13
+F_WEIGHTED = 14  # the 7 weighted terms
+N_F = 21
+I_TARGETS, I_SERVED_NODE, I_HELD, I_COLLISIONS, I_SERVED = 0, 1, 2, 3, 4
+B_SERVED, B_RETARGETED = 0, 1
 
 
 def step_constants(cfg: DataCollectionConfig, n_sub: int) -> tuple[NDArray[np.float64],
@@ -222,9 +242,9 @@ def _serve(e, node_pos, buffers, targets_in, hover_in, end, c, f, ii, b, fill): 
     any_retarget = False
     for i in range(targets_in.shape[1]):
         t = targets_in[e, i]
-        ii[0, e, i] = t
-        ii[2, e, i] = t
-        ii[1, e, i] = -1
+        ii[I_TARGETS, e, i] = t
+        ii[I_HELD, e, i] = t
+        ii[I_SERVED_NODE, e, i] = -1
         was = hover_in[e, i] > 0.0
         h = _max(hover_in[e, i] - rl, 0.0)
         d = _dist3(end[e, i, 0], end[e, i, 1], end[e, i, 2],
@@ -236,13 +256,13 @@ def _serve(e, node_pos, buffers, targets_in, hover_in, end, c, f, ii, b, fill): 
             tl = k10 * math.log10(dd) + alpha * dd / 1000.0
             rate = bw * math.log2(1.0 + 10.0 ** (((sl - tl) - nl) / 10.0))
             h = np.ceil(q_bits * fill[i] / rate)
-            f[1, e, i] = rate
-            f[2, e, i] = h
-            ii[1, e, i] = t
-            b[0, e, i] = True
-        f[0, e, i] = h
+            f[F_RATE, e, i] = rate
+            f[F_HOVER_ASSIGNED, e, i] = h
+            ii[I_SERVED_NODE, e, i] = t
+            b[B_SERVED, e, i] = True
+        f[F_HOVER, e, i] = h
         retarget = (was and h <= 0.0) or (served and h <= 0.0)
-        b[1, e, i] = retarget
+        b[B_RETARGETED, e, i] = retarget
         any_retarget = any_retarget or retarget
     return any_retarget
 
@@ -254,31 +274,31 @@ def _retarget(e, node_pos, rates, buffers, end, c, ii, b, score):  # type: ignor
     cap, tdw = c[1], c[10]
     N = end.shape[1]
     for i in range(N):
-        if not b[1, e, i]:
+        if not b[B_RETARGETED, e, i]:
             continue
         for j in range(rates.shape[1]):
             dn = _dist3(end[e, i, 0], end[e, i, 1], end[e, i, 2],
                         node_pos[e, j, 0], node_pos[e, j, 1], node_pos[e, j, 2])
             score[j] = rates[e, j] * buffers[e, j] / cap - tdw * dn
         for q in range(N):
-            score[ii[0, e, q]] = -np.inf
-        ii[0, e, i] = _argmax(score)
+            score[ii[I_TARGETS, e, q]] = -np.inf
+        ii[I_TARGETS, e, i] = _argmax(score)
 
 
 @njit(inline="always", **_NJ)
 def _terms(e, i, node_pos, targets_in, start, end, seabed_end, power_w, culprits, c, w, f, b,  # type: ignore[no-untyped-def]
            row):
     """:func:`~auvlab.tasks.data_collection.reward_terms` and ``reward`` of AUV ``i`` of
-    environment ``e``, into ``f[3:11]``, and the weighted terms into ``f[14:21]``."""
+    environment ``e``, into ``f``'s term rows, reward row and weighted-term rows."""
     dscale, ax, ay, margin, s_band, f_band, safe = c[11], c[12], c[13], c[14], c[15], c[16], c[17]
     t = targets_in[e, i]
     nx, ny, nz = node_pos[e, t, 0], node_pos[e, t, 1], node_pos[e, t, 2]
     px, py, pz = end[e, i, 0], end[e, i, 1], end[e, i, 2]
     d_prev = _dist3(start[e, i, 0], start[e, i, 1], start[e, i, 2], nx, ny, nz)
-    f[3, e, i] = (d_prev - _dist3(px, py, pz, nx, ny, nz)) / dscale
-    f[4, e, i] = 1.0 if b[0, e, i] else 0.0
+    f[F_TERMS + 0, e, i] = (d_prev - _dist3(px, py, pz, nx, ny, nz)) / dscale
+    f[F_TERMS + 1, e, i] = 1.0 if b[B_SERVED, e, i] else 0.0
     p = power_w[e, i]
-    f[5, e, i] = _neg(p) if p != p else 0.0 - p  # −P + 0.0; LLVM folds that to 0.0 − P
+    f[F_TERMS + 2, e, i] = _neg(p) if p != p else 0.0 - p  # −P + 0.0; LLVM folds that to 0.0 − P
     # bounded border: the margin penalty at the nearest inside point, −1 outside
     ix = _min(ax, _max(0.0, px))
     iy = _min(ay, _max(0.0, py))
@@ -287,20 +307,20 @@ def _terms(e, i, node_pos, targets_in, start, end, seabed_end, power_w, culprits
     s = (0.0 + _max(margin - bx, 0.0)) + _max(margin - by, 0.0)
     out_in = 1.0 if (bx < 0.0 or by < 0.0) else 0.0
     out = 1.0 if (px < 0.0 or px > ax or py < 0.0 or py > ay) else 0.0
-    f[6, e, i] = (_neg(s) - out_in) - out
+    f[F_TERMS + 3, e, i] = (_neg(s) - out_in) - out
     alt = seabed_end[e, i] - pz
     near = alt < pz
-    f[7, e, i] = _neg(_max((s_band if near else f_band) - (alt if near else pz), 0.0))
+    f[F_TERMS + 4, e, i] = _neg(_max((s_band if near else f_band) - (alt if near else pz), 0.0))
     for j in range(end.shape[1]):  # summed as numpy sums the row (pairwise from 8 AUVs on)
         dij = _dist3(px, py, pz, end[e, j, 0], end[e, j, 1], end[e, j, 2])
         row[j] = _max(safe - dij, 0.0) * (0.0 if i == j else 1.0)
-    f[8, e, i] = _neg(_sum(row))
-    f[9, e, i] = -1.0 if culprits[e, i] else 0.0
+    f[F_TERMS + 5, e, i] = _neg(_sum(row))
+    f[F_TERMS + 6, e, i] = -1.0 if culprits[e, i] else 0.0
     tot = 0.0
     for k in range(7):
-        tot = tot + w[k] * f[3 + k, e, i]
-        f[14 + k, e, i] = w[8 + k] * f[3 + k, e, i]
-    f[10, e, i] = w[7] * tot
+        tot = tot + w[k] * f[F_TERMS + k, e, i]
+        f[F_WEIGHTED + k, e, i] = w[8 + k] * f[F_TERMS + k, e, i]
+    f[F_REWARD, e, i] = w[7] * tot
 
 
 @njit(inline="always", **_NJ)
@@ -309,20 +329,20 @@ def _metrics(e, i, power, altitude, positions, contact, m_energy, m_danger, m_di
     """:func:`~auvlab.tasks.data_collection.update_metrics` of AUV ``i`` of environment ``e``."""
     dt, d_danger = c[18], c[19]
     K = power.shape[2]
-    f[11, e, i] = m_energy[e, i] + _sum(power[e, i]) * dt
+    f[F_ENERGY, e, i] = m_energy[e, i] + _sum(power[e, i]) * dt
     n_danger = 0
     for k in range(K):
         if altitude[e, i, k] < d_danger:
             n_danger += 1
-    f[12, e, i] = m_danger[e, i] + dt * np.float64(n_danger)
+    f[F_DANGER, e, i] = m_danger[e, i] + dt * np.float64(n_danger)
     for k in range(K):
         sx = positions[e, i, k + 1, 0] - positions[e, i, k, 0]
         sy = positions[e, i, k + 1, 1] - positions[e, i, k, 1]
         sz = positions[e, i, k + 1, 2] - positions[e, i, k, 2]
         seg[k] = math.sqrt((sx * sx + sy * sy) + sz * sz)
-    f[13, e, i] = m_dist[e, i] + _sum(seg)
-    ii[3, e, i] = m_coll[e, i] + (1 if contact[e, i] else 0)
-    ii[4, e, i] = m_served[e, i] + (1 if b[0, e, i] else 0)
+    f[F_DISTANCE, e, i] = m_dist[e, i] + _sum(seg)
+    ii[I_COLLISIONS, e, i] = m_coll[e, i] + (1 if contact[e, i] else 0)
+    ii[I_SERVED, e, i] = m_served[e, i] + (1 if b[B_SERVED, e, i] else 0)
 
 
 @njit(**_NJ)
@@ -345,19 +365,20 @@ def data_collection_step(node_pos, rates, buffers_in, arrivals, targets_in, hove
         c, w: :func:`step_constants`.
 
     Returns:
-        ``buffers`` (E, M); ``f`` (21, E, N) float: hover_s, link rate, hover assigned, the 7
-        terms in :data:`TERM_NAMES` order, reward, energy_j, danger_time_s, distance_m, the 7
-        weighted terms ``scale · λ_i · R_i``;
-        ``i`` (5, E, N) int64: targets, served_node, held_targets, collisions, served; ``b``
-        (2, E, N) bool: served, retargeted; ``fe`` (2, E): time_s and the metrics' time_s;
+        ``buffers`` (E, M); ``f`` (N_F, E, N) float (rows ``F_*``: hover_s, link rate, hover
+        assigned, the 7 terms in :data:`TERM_NAMES` order, reward, energy_j, danger_time_s,
+        distance_m, the 7 weighted terms ``scale · λ_i · R_i``); ``ii`` (5, E, N) int64 (rows
+        ``I_*``: targets, served_node, held_targets, collisions, served); ``b`` (2, E, N) bool
+        (rows ``B_*``: served, retargeted); ``fe`` (2, E): time_s and the metrics' time_s;
         ``ie`` (2, E) int64: overflows and the metrics' overflows; ``feat`` (E, N, 3): the new
-        state's :func:`~auvlab.tasks.data_collection.task_features`.
+        state's :func:`~auvlab.tasks.data_collection.task_features`. :func:`unpack_step` turns
+        them into the numpy functions' dataclasses.
     """
     cap = c[1]
     E, M = rates.shape
     N = targets_in.shape[1]
     buffers = np.empty((E, M))
-    f = np.zeros((21, E, N))
+    f = np.zeros((N_F, E, N))
     ii = np.empty((5, E, N), np.int64)
     b = np.zeros((2, E, N), np.bool_)
     fe = np.empty((2, E))
@@ -376,7 +397,7 @@ def data_collection_step(node_pos, rates, buffers_in, arrivals, targets_in, hove
             buffers[e, j] = _min(v, cap)
         any_retarget = _serve(e, node_pos, buffers, targets_in, hover_in, end, c, f, ii, b, fill)
         for i in range(N):  # served buffers empty after every fill was read
-            if b[0, e, i]:
+            if b[B_SERVED, e, i]:
                 buffers[e, targets_in[e, i]] = 0.0
         if any_retarget:  # (4)
             _retarget(e, node_pos, rates, buffers, end, c, ii, b, score)
@@ -386,8 +407,8 @@ def data_collection_step(node_pos, rates, buffers_in, arrivals, targets_in, hove
                    f, b, row)
             _metrics(e, i, power, altitude, positions, contact, m_energy, m_danger, m_dist,
                      m_coll, m_served, c, f, ii, b, seg)
-            feat[e, i, 0] = 2.0 * (buffers[e, ii[0, e, i]] / cap) - 1.0
-            feat[e, i, 1] = 1.0 if f[0, e, i] > 0.0 else -1.0
+            feat[e, i, 0] = 2.0 * (buffers[e, ii[I_TARGETS, e, i]] / cap) - 1.0
+            feat[e, i, 1] = 1.0 if f[F_HOVER, e, i] > 0.0 else -1.0
             feat[e, i, 2] = 2.0 * np.float64(n_over) / M - 1.0
         fe[1, e] = m_time[e] + c[20]
         ie[0, e] = n_over
@@ -443,3 +464,30 @@ def drag_fit_power(speed, hovering, c):  # type: ignore[no-untyped-def]
             p[b, k] = c[0] * math.pow(v, 3.0) / eta + c[6]
         mean[b] = _sum(p[b]) / K
     return p, mean
+
+
+def unpack_step(nodes: NodeField, out: tuple[NDArray[Any], ...]) -> tuple[Any, ...]:
+    """:func:`data_collection_step`'s outputs as the numpy path's values.
+
+    Args:
+        nodes: the node field the step started from (positions and rates are unchanged).
+        out: the kernel's return value.
+
+    Returns:
+        ``(state, events, terms, reward, metrics, weighted, features)``: the
+        :class:`~auvlab.tasks.data_collection.DataCollectionState` and ``Events`` of
+        :func:`~auvlab.tasks.data_collection.step`, the ``reward_terms`` dict, the reward, the
+        updated ``DataCollectionMetrics``, the weighted terms by name (``info["reward_weighted"]``)
+        and the new state's task features, all views of the kernel's blocks.
+    """
+    buffers, f, ii, b, fe, ie, feat = out
+    state = DataCollectionState(NodeField(nodes.positions, nodes.rates, buffers),
+                                ii[I_TARGETS], f[F_HOVER], fe[0])
+    events = DataCollectionEvents(b[B_SERVED], ii[I_SERVED_NODE], f[F_RATE], f[F_HOVER_ASSIGNED],
+                                  b[B_RETARGETED], ie[0], ii[I_HELD])
+    terms = dict(zip(TERM_NAMES, f[F_TERMS:F_TERMS + 7], strict=True))
+    metrics = DataCollectionMetrics(
+        CommonMetrics(fe[1], f[F_ENERGY], f[F_DANGER], f[F_DISTANCE], ii[I_COLLISIONS]),
+        ii[I_SERVED], ie[1])
+    weighted = dict(zip(TERM_NAMES, f[F_WEIGHTED:F_WEIGHTED + 7], strict=True))
+    return state, events, terms, f[F_REWARD], metrics, weighted, feat
