@@ -232,3 +232,47 @@ def test_usv_kernel_equals_usv_step(n_auvs: int) -> None:
     out = np.empty_like(usv)
     usv_follow(usv, end, 2.5 * 1.0, out)
     assert out.tobytes() == usv_step(usv, end, 1.0, 2.5).tobytes()
+
+
+@pytest.mark.parametrize("limits", [
+    {},  # the defaults: seabed contact and collisions
+    {"seabed": False, "collision": False},
+    {"outside_m": 0.0, "surface": True},
+    {"outside_m": 25.0, "surface": True, "seabed_contact_m": 2.0},
+])
+def test_limit_kernel_equals_numpy_limits(limits: dict) -> None:
+    """Sub-steps on both sides of every bound (the seabed contact altitude, the outside box,
+    the surface), NaN positions and altitudes, diverged and colliding AUVs: the compiled limits
+    give the numpy version's terminations, reasons (same names, same order) and culprits."""
+    from auvlab.envs.vector import TargetTrackingVectorEnv
+
+    core = TargetTrackingVectorEnv(num_envs=60, n_auvs=3, limits=limits).core
+    rng = np.random.default_rng(len(limits))
+    ax, ay = core._area()
+    m, c = core.opts.limits.outside_m or 0.0, core.opts.limits.seabed_contact_m
+    eps = 1e-9
+    hits = np.zeros((60, 3), dtype=int)
+    for _ in range(10):
+        log = np.empty((60, 3, 20, 6))  # inside every bound, then a few samples on them
+        log[..., 0] = rng.uniform(10.0, ax - 10.0, (60, 3, 20))
+        log[..., 1] = rng.uniform(10.0, ay - 10.0, (60, 3, 20))
+        log[..., 2] = rng.uniform(1.0, 40.0, (60, 3, 20))
+        alt = rng.uniform(c + 1.0, 30.0, (60, 3, 20))
+        for a, values in ((log[..., 0], [-m - eps, -m, ax + m, ax + m + eps]),
+                          (log[..., 1], [-m - eps, -m + eps, ay + m, ay + m + eps]),
+                          (log[..., 2], [-eps, -0.0, 0.0]), (alt, [c - eps, c, c + eps]),
+                          (log[..., 0], [np.nan]), (alt, [np.nan])):
+            a[rng.integers(0, 60, 8), rng.integers(0, 3, 8), rng.integers(0, 20, 8)] = (
+                rng.choice(values, 8))  # (a is a view of log or alt: written through)
+        pos = log[..., :3]  # a view, as the environment passes it
+        diverged = rng.random((60, 3)) < 0.03
+        contact = rng.random((60, 3)) < 0.05
+        got, ref = core._limits(pos, alt, diverged, contact), core._limits_numpy(
+            pos, alt, diverged, contact)
+        assert got[0].tobytes() == ref[0].tobytes() and got[2].tobytes() == ref[2].tobytes()
+        assert list(got[1]) == list(ref[1])
+        for k in ref[1]:
+            assert got[1][k].tobytes() == ref[1][k].tobytes(), k
+        hits += ref[2]
+    assert 0 < ref[0].sum() < 60
+    assert limits.get("surface") is None or hits.sum() > 30

@@ -49,11 +49,13 @@ from auvlab.control.registry import make_controller
 from auvlab.envs.config import EnvOptions
 from auvlab.envs.draws import PARALLEL_ROWS, RowGenerators, poisson_rows, standard_normal_rows
 from auvlab.envs.kernels import (
+    LIMITS,
     action_references,
     assemble_observation,
     data_collection_step_drawing,
     env_kernels,
     ideal_env_substeps,
+    limit_checks,
     seabed_bounds,
     sonar_ranges,
     usv_follow,
@@ -162,6 +164,10 @@ class _RowGenerators:
         return out
 
 
+#: BatchedCore._limits's result: terminated (E,), reasons by name (E,) each, culprits (E, N).
+_Limits = tuple[NDArray[np.bool_], dict[str, NDArray[np.bool_]], NDArray[np.bool_]]
+
+
 def _set_rows(batch: Any, rows: NDArray[np.int64], new: Any) -> Any:
     """Copy of a (nested) frozen dataclass of arrays with rows ``rows`` taken from ``new``."""
     out = {}
@@ -264,6 +270,9 @@ class BatchedCore:
         a, st = options.action, options.station
         self._ref_scales = np.array([a.pitch_max_rad, a.yaw_rate_max_rps, a.rpm_max, st.rpm_max,
                                      st.radius_m])
+        lim = options.limits
+        self._limits_on = np.array([True, lim.seabed, lim.collision, lim.outside_m is not None,
+                                    lim.surface])
         self.rngs = [np.random.default_rng(0)] * self.n_envs
         self.record_env: int | None = 0 if self.n_envs == 1 else None
         self._alloc()
@@ -558,9 +567,9 @@ class BatchedCore:
         self.log_alt[bad] = (self.seabed(self.eta[bad, :2]) - self.eta[bad, 2])[:, None]
 
     def _limits(self, pos_sub: F64, altitude: F64, diverged: NDArray[np.bool_],
-                contact: NDArray[np.bool_]
-                ) -> tuple[NDArray[np.bool_], dict[str, NDArray[np.bool_]], NDArray[np.bool_]]:
-        """Termination per environment, its reasons, and the AUVs that caused it.
+                contact: NDArray[np.bool_]) -> _Limits:
+        """Termination per environment, its reasons, and the AUVs that caused it (compiled:
+        :func:`~auvlab.envs.kernels.limit_checks`).
 
         Args:
             pos_sub: (n_envs, n_auvs, K, 3) sub-step positions [m].
@@ -574,6 +583,30 @@ class BatchedCore:
             (n_envs, n_auvs): the AUVs that met a limit this step (both AUVs of a colliding
             pair), the ones a task's crash term charges.
         """
+        E, N = self.n_envs, self.n_auvs
+        lim = self.opts.limits
+        collided = (self._collided(pos_sub, contact) if lim.collision
+                    else np.zeros((E, N), dtype=bool))
+        culprits = np.zeros((E, N), dtype=bool)
+        reasons = np.zeros((len(LIMITS), E), dtype=bool)
+        terminated = np.zeros(E, dtype=bool)
+        bounds = self._constants("_limit_bounds", lim, lambda: self._limit_box(lim))
+        limit_checks(np.asarray(diverged, dtype=bool), collided, altitude, pos_sub, bounds,
+                     self._limits_on, culprits, reasons, terminated)
+        return terminated, {k: reasons[r] for r, k in enumerate(LIMITS)
+                            if self._limits_on[r]}, culprits
+
+    def _limit_box(self, lim: Any) -> F64:
+        """:func:`~auvlab.envs.kernels.limit_checks`'s bounds: the seabed contact altitude and
+        the outside box (the area widened by ``outside_m``) [m]."""
+        ax, ay = self._area()
+        m = lim.outside_m if lim.outside_m is not None else 0.0
+        return np.array([lim.seabed_contact_m, -m, ax + m, ay + m])
+
+    def _limits_numpy(self, pos_sub: F64, altitude: F64, diverged: NDArray[np.bool_],
+                      contact: NDArray[np.bool_]) -> _Limits:
+        """:meth:`_limits` in numpy (the reference; ``tests/envs/test_kernels.py`` holds the two
+        equal)."""
         lim = self.opts.limits
         anyof = np.logical_or.reduce  # = ndarray.any, without the method's Python wrapper
         per_auv: dict[str, NDArray[np.bool_]] = {"diverged": np.asarray(diverged, dtype=bool)}

@@ -23,8 +23,9 @@ rotations, quaternion with IMU noise, scaling, other AUVs); its numpy reference 
 ``BatchedCore._assemble_numpy``. It replaces about 30 small numpy calls per step (``auvlab
 bench env``: the single environment 1.38x faster together with the sonar change).
 
-:func:`action_references` (paper Eq. (6) and station keeping) and :func:`usv_follow` (the USV's
-move) are small NumPy pieces of every step compiled; :func:`data_collection_step_drawing` draws a
+:func:`action_references` (paper Eq. (6) and station keeping), :func:`limit_checks` (the
+termination limits) and :func:`usv_follow` (the USV's move) are small NumPy pieces of every step
+compiled; :func:`data_collection_step_drawing` draws a
 few environments' Poisson arrivals and runs :func:`auvlab.tasks.kernels.data_collection_step` on
 them in the same call.
 
@@ -65,6 +66,8 @@ __all__ = [
     "action_references",
     "usv_follow",
     "data_collection_step_drawing",
+    "limit_checks",
+    "LIMITS",
 ]
 
 
@@ -435,6 +438,42 @@ def data_collection_step_drawing(next_double, states, active, rl_step_s, node_po
             if active[e]:
                 poisson_row(next_double, states, lam, arrivals, e)
     return ok, data_collection_step(node_pos, rates, args[0], arrivals, *args[1:])
+
+
+#: The limits :func:`limit_checks` evaluates, in ``BatchedCore._limits``'s reason order.
+LIMITS = ("diverged", "seabed", "collision", "outside", "surface")
+
+
+@njit(cache=True)
+def limit_checks(diverged, collided, altitude, pos_sub, bounds, enabled, culprits, reasons,  # type: ignore[no-untyped-def]
+                 terminated):
+    """``BatchedCore._limits_numpy`` compiled: which AUVs met which limit, into the outputs.
+
+    Args:
+        diverged, collided: (E, N) bool per-AUV flags computed by the caller.
+        altitude: (E, N, K) sub-step altitudes [m]; pos_sub: (E, N, K, 3) positions [m].
+        bounds: seabed contact altitude, then the outside box's low x/y, high x and high y [m].
+        enabled: (5,) which of :data:`LIMITS` count.
+        culprits: (E, N) False, written: the AUVs that met an enabled limit.
+        reasons: (5, E) False, written: per limit, whether any AUV of the env met it.
+        terminated: (E,) False, written: whether any AUV of the env met one.
+    """
+    E, N, K = altitude.shape
+    contact, lo, hix, hiy = bounds[0], bounds[1], bounds[2], bounds[3]
+    for e in range(E):
+        for i in range(N):
+            seabed = outside = surface = False
+            for k in range(K):
+                seabed = seabed or altitude[e, i, k] < contact
+                x, y = pos_sub[e, i, k, 0], pos_sub[e, i, k, 1]
+                outside = outside or x < lo or x > hix or y < lo or y > hiy
+                surface = surface or pos_sub[e, i, k, 2] < 0.0
+            met = (diverged[e, i], seabed, collided[e, i], outside, surface)  # LIMITS order
+            for r in range(5):
+                if enabled[r] and met[r]:
+                    reasons[r, e] = True
+                    culprits[e, i] = True
+                    terminated[e] = True
 
 
 @njit(cache=True)
