@@ -217,11 +217,3 @@ def water_velocity_batch(sea: np.ndarray, pos: np.ndarray, t: float) -> np.ndarr
     out = np.empty((pos.shape[0], 3), dtype=np.float64)
     water_velocity_batch_into(sea, pos, t, out)
     return out
-    # a few points (an environment's AUVs at a reset): one thread, as the vehicle kernels do; a
-    # parallel launch costs more than the sum, and far more when other processes hold the cores
-    for b in range(pos.shape[0]):
-        vn, ve, vd = water_velocity_point(sea, pos[b, 0], pos[b, 1], pos[b, 2], t)
-        out[b, 0] = vn
-        out[b, 1] = ve
-        out[b, 2] = vd
-    return out
