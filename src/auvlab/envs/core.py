@@ -47,7 +47,13 @@ from auvlab.config import validate
 from auvlab.control import base as cb
 from auvlab.control.registry import make_controller
 from auvlab.envs.config import EnvOptions
-from auvlab.envs.draws import PARALLEL_ROWS, RowGenerators, poisson_rows, standard_normal_rows
+from auvlab.envs.draws import (
+    PARALLEL_ROWS,
+    RowGenerators,
+    every_row,
+    poisson_rows,
+    standard_normal_rows,
+)
 from auvlab.envs.kernels import (
     LIMITS,
     action_references,
@@ -534,7 +540,7 @@ class BatchedCore:
         self.usv_xy = usv
         truncated = (self.steps >= self.n_steps) & ~terminated
         rows = active.nonzero()[0]
-        if self._all_rows(rows):  # (_observe returns a new array)
+        if every_row(rows, self.n_envs):  # (_observe returns a new array)
             obs = self._observe(rows, info.get("_events"))
         else:
             obs = np.zeros((E, N, self.obs_dim), dtype=np.float32)
@@ -640,7 +646,7 @@ class BatchedCore:
         """Paper Eq. (5) for environments ``rows``: (len(rows), n_auvs, D) float32."""
         N, S = self.n_auvs, self.n_sonar
         R = rows.size
-        if self._all_rows(rows):  # views (only read here), no gathers
+        if every_row(rows, self.n_envs):  # views (only read here), no gathers
             eta, nu = self.eta.reshape(R, N, 6), self.nu.reshape(R, N, 6)
             vw = self.vw_obs.reshape(R, N, 3)
         else:
@@ -782,15 +788,10 @@ class BatchedCore:
         obs = np.concatenate(parts, axis=-1)
         return np.clip(np.nan_to_num(obs), -1.0, 1.0).astype(np.float32)
 
-    def _all_rows(self, rows: NDArray[np.int64]) -> bool:
-        """Whether ``rows`` is every environment in order (a single environment, every step)."""
-        n = self.n_envs
-        return rows.size == n and (n == 1 or np.array_equal(rows, np.arange(n)))
-
     def _take(self, batch: Any, rows: NDArray[np.int64]) -> Any:
         """:func:`_take_rows`, or ``batch`` itself when ``rows`` is every environment in order:
         read-only callers need no copies."""
-        return batch if self._all_rows(rows) else _take_rows(batch, rows)
+        return batch if every_row(rows, self.n_envs) else _take_rows(batch, rows)
 
     _goal_is_target: ClassVar[bool] = False
 
@@ -1047,7 +1048,7 @@ class DataCollectionCore(BatchedCore):
         events = events if events is not None else self.last_events
         st, ev, feat = self._features
         if st is self.state and ev is events:  # the compiled step computed these features
-            return feat if self._all_rows(rows) else feat[rows]
+            return feat if every_row(rows, self.n_envs) else feat[rows]
         return dc.task_features(self.cfg, self._take(self.state, rows), self._take(events, rows))
 
     def summary(self) -> dict[str, F64]:

@@ -49,7 +49,7 @@ from numba.extending import intrinsic
 from numpy.typing import NDArray
 
 __all__ = ["COMPILED_NORMAL_ROWS", "NORMAL_FILL_COMPILED", "PARALLEL_ROWS", "RowGenerators",
-           "poisson_rows", "standard_normal_rows", "poisson_row", "valid_means"]
+           "poisson_rows", "standard_normal_rows", "poisson_row", "valid_means", "every_row"]
 
 #: Active rows from which the draws run on numba's threads (below, one thread: a parallel
 #: launch costs more than a few rows of draws).
@@ -211,6 +211,11 @@ def _next_double_address(bg: np.random.BitGenerator) -> int:
     return addr
 
 
+def every_row(rows: NDArray[np.int64], n: int) -> bool:
+    """Whether ``rows`` is 0, 1, ..., n - 1 in order: every row of a batch of ``n``."""
+    return rows.size == n and (n == 1 or np.array_equal(rows, np.arange(n)))
+
+
 class RowGenerators(Sequence[np.random.Generator]):
     """One generator per row, with the C addresses the compiled draws read.
 
@@ -260,8 +265,7 @@ class RowGenerators(Sequence[np.random.Generator]):
 
     def take(self, rows: NDArray[np.int64]) -> RowGenerators:
         """The rows ``rows``, in that order (``self`` when that is every row in order)."""
-        n = len(self._gens)
-        if rows.size == n and (n == 1 or np.array_equal(rows, np.arange(n))):
+        if every_row(rows, len(self._gens)):
             return self
         out = RowGenerators.__new__(RowGenerators)
         out._gens = [self._gens[e] for e in rows]
