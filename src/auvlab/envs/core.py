@@ -273,12 +273,15 @@ class BatchedCore:
         self._seabed_bounds = seabed_bounds(self.bathy.depth, self.bathy.dx, self.bathy.dy)
         self._every = np.ones(n_envs, dtype=bool)  # "every environment" masks (never written)
         self._every.setflags(write=False)
+        # the step kernels' constant arguments, packed once (the options and config are fixed)
         a, st = options.action, options.station
         self._ref_scales = np.array([a.pitch_max_rad, a.yaw_rate_max_rps, a.rpm_max, st.rpm_max,
                                      st.radius_m])
         lim = options.limits
         self._limits_on = np.array([True, lim.seabed, lim.collision, lim.outside_m is not None,
                                     lim.surface])
+        self._limit_bounds = self._limit_box(lim)
+        self._drag_fit = tk.drag_fit_constants(self.cfg.energy)
         self.rngs = [np.random.default_rng(0)] * self.n_envs
         self.record_env: int | None = 0 if self.n_envs == 1 else None
         self._alloc()
@@ -488,8 +491,7 @@ class BatchedCore:
         speed = self.log_speed
         if energy.model == "drag_fit":
             p, mean = tk.drag_fit_power(speed, np.asarray(hovering, bool).reshape(E * N),
-                                        self._constants("_drag_fit", energy,
-                                                        lambda: tk.drag_fit_constants(energy)))
+                                        self._drag_fit)
             return p.reshape(E, N, K), mean.reshape(E, N)
         from auvlab.sim.vehicle.remus100 import _propeller  # see report: make it public
 
@@ -596,9 +598,8 @@ class BatchedCore:
         culprits = np.zeros((E, N), dtype=bool)
         reasons = np.zeros((len(LIMITS), E), dtype=bool)
         terminated = np.zeros(E, dtype=bool)
-        bounds = self._constants("_limit_bounds", lim, lambda: self._limit_box(lim))
-        limit_checks(np.asarray(diverged, dtype=bool), collided, altitude, pos_sub, bounds,
-                     self._limits_on, culprits, reasons, terminated)
+        limit_checks(np.asarray(diverged, dtype=bool), collided, altitude, pos_sub,
+                     self._limit_bounds, self._limits_on, culprits, reasons, terminated)
         return terminated, {k: reasons[r] for r, k in enumerate(LIMITS)
                             if self._limits_on[r]}, culprits
 
@@ -710,15 +711,6 @@ class BatchedCore:
         if self._backend("observation_backend") == "numba":
             return self._assemble_numba(m)
         return self._assemble_numpy(m)
-
-    def _constants(self, name: str, model: Any, make: Any) -> Any:
-        """A kernel's constants for ``model`` (a frozen config), made by ``make()`` once and kept
-        in attribute ``name`` until the core's config holds another model."""
-        held = getattr(self, name, None)
-        if held is None or held[0] is not model:
-            held = (model, make())
-            setattr(self, name, held)
-        return held[1]
 
     def _backend(self, name: str) -> str:
         """The value of the backend switch ``name``: 'numba' (compiled) or 'numpy' (reference)."""
@@ -946,6 +938,7 @@ class DataCollectionCore(BatchedCore):
         super()._alloc()
         # (state, events, their o_task) of the compiled step
         self._features: tuple[Any, ...] = (None, None, None)
+        self._step_constants = tk.step_constants(self.cfg, self.n_sub)
         E, N = self.n_envs, self.n_auvs
         M = self.cfg.n_nodes
         self.state = dc.DataCollectionState(
@@ -1024,8 +1017,7 @@ class DataCollectionCore(BatchedCore):
         (:func:`~auvlab.envs.kernels.data_collection_step_drawing`), else by the threaded
         :func:`~auvlab.envs.draws.poisson_rows`."""
         cfg, st, m = self.cfg, self.state, self.metrics
-        c, w = self._constants("_step_constants", cfg,
-                               lambda: tk.step_constants(cfg, self.n_sub))
+        c, w = self._step_constants
         nodes, mc = st.nodes, m.common
         rest = (st.targets, st.hover_s, st.time_s, start, end, seabed_end, power_w, power,
                 altitude, positions, culprits, contact, mc.time_s, mc.energy_j, mc.danger_time_s,
