@@ -132,14 +132,16 @@ def test_standard_normal_rows_bit_identical(n: int) -> None:
 
 def test_standard_normal_rows_compiled_from_threshold(monkeypatch: pytest.MonkeyPatch) -> None:
     """Below COMPILED_NORMAL_ROWS active rows NumPy's own per-row call runs; from it on, the
-    compiled fill (so the bit-identity tests above cover both paths)."""
+    compiled fill (so the bit-identity tests above cover both paths; the Python loop is also
+    what runs where NumPy does not export its fill function, tested below)."""
     import auvlab.envs.draws as draws
 
     calls = []
     kern = draws._normal_rows_serial
     monkeypatch.setattr(draws, "_normal_rows_serial", lambda *a: calls.append(1) or kern(*a))
     k = draws.COMPILED_NORMAL_ROWS
-    for n, compiled in ((k - 1, False), (k, True)):
+    assert k >= 1
+    for n, compiled in ((k - 1, False), (k, True)) if k > 1 else ((1, True), (3, True)):
         calls.clear()
         ours, ref = _pair(n)
         got = np.zeros((n, 5))

@@ -89,12 +89,15 @@ def test_env_kernel_equals_closed_loop_per_environment() -> None:
     bathy = make_bathymetry(TerrainConfig())
     geo = (bathy.depth, np.array([bathy.x0, bathy.y0, bathy.dx, bathy.dy]))
     speed, alt = np.zeros((4, K)), np.zeros((4, K))
+    vw_meas, diverged = np.zeros((4, 3)), np.ones(4, dtype=bool)
     for kern in env_kernels(make_controller("s-surface").law):
         ctrl = make_controller("s-surface", batch=4)
         e, n, a = eta.copy(), nu.copy(), ua.copy()
         kern(ctrl.packed(), ctrl.state.data, params.pack(),
              np.stack([s.packed for s in seas]), n_auvs, e, n, a, ref, noise, t0, 0.05, K, 0,
-             *logs, *geo, speed, alt)
+             *logs, *geo, speed, alt, vw_meas, diverged)
+        np.testing.assert_array_equal(vw_meas, logs[3][:, -1] + noise[:, -1])
+        assert not diverged.any()
         np.testing.assert_allclose(alt, bathy.depth_at(logs[0][..., :2]) - logs[0][..., 2],
                                    rtol=0, atol=1e-9)
         # the speed log is the speed through the water after each sub-step: nu minus the
@@ -145,6 +148,57 @@ def test_observation_kernel_equals_numpy_assembly(cls: str, noise: bool) -> None
     core.observation_backend = "numpy"  # the reference really is what the env can run
     obs, *_ = env.step(rng.uniform(-1.0, 1.0, (3, 9)))
     assert np.isfinite(obs).all() and np.abs(obs).max() <= 1.0
+
+
+_NOISE_VARIANTS = {
+    "all": {},
+    "biased": {"sensors": {"depth": {"bias": 0.37}, "imu": {"gyro_bias": (0.01, -0.02, 0.003)},
+                           "adcp": {"bias": (0.1, -0.05, 0.02)}}},
+    "quiet": {"noise": False},
+    "imu_off": {"sensors": {"imu": {"noiseless": True}}},
+    "sonar_off": {"sensors": {"sonar": {"noiseless": True}}},
+    "depth_off": {"sensors": {"depth": {"noiseless": True}, "adcp": {"noiseless": True}}},
+}
+
+
+@pytest.mark.parametrize("cls", ["data-collection", "target-tracking"])
+@pytest.mark.parametrize("variant", sorted(_NOISE_VARIANTS))
+def test_few_vehicle_observation_equals_the_general_path(cls: str, variant: str) -> None:
+    """``observe_few`` (draws, measurement noise, sonar and assembly in one call, used below
+    OBSERVE_FEW_BELOW vehicles without USBL) gives the general path's observations and
+    generator states byte for byte: every sensor's noise on and off, both tasks (the tracked
+    target broadcast as every AUV's goal), 3 AUVs, and resets of some environments only."""
+    import auvlab.envs.core as core_mod
+    from auvlab.envs.vector import DataCollectionVectorEnv, TargetTrackingVectorEnv
+
+    make = DataCollectionVectorEnv if cls == "data-collection" else TargetTrackingVectorEnv
+    kw = _NOISE_VARIANTS[variant]
+
+    def run(few: bool) -> list[np.ndarray]:
+        env = make(num_envs=3, sea="es", n_auvs=3, episode_s=6.0, **kw)
+        if not few:
+            env.core.observe_few_path = False
+        calls = []
+        kern = core_mod.observe_few
+        core_mod.observe_few = lambda *a: calls.append(1) or kern(*a)
+        try:
+            obs, _ = env.reset(seed=11)
+            out = [obs]
+            rng = np.random.default_rng(2)
+            for i in range(14):  # episodes of 6 steps: the VectorEnv resets all, then rows
+                a = rng.uniform(-1.0, 1.0, (3, 9))
+                if i == 3:
+                    env.core.reset([1], [np.random.default_rng(5)])
+                out.append(env.step(a)[0])
+            out.extend(np.frombuffer(g.bit_generator.state["state"]["state"].to_bytes(
+                16, "little"), np.uint8) for g in env.core.rngs)
+        finally:
+            core_mod.observe_few = kern
+        assert bool(calls) is few
+        return out
+
+    for a, b in zip(run(True), run(False), strict=True):
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
 
 
 def test_seabed_lookup_multiplies_only_where_that_is_the_division() -> None:
@@ -276,3 +330,19 @@ def test_limit_kernel_equals_numpy_limits(limits: dict) -> None:
         hits += ref[2]
     assert 0 < ref[0].sum() < 60
     assert limits.get("surface") is None or hits.sum() > 30
+
+
+def test_a_vehicle_that_diverges_ends_its_episode_and_only_its() -> None:
+    """The env kernel flags a vehicle whose pose is no longer finite (a NaN velocity here):
+    its environment terminates with the 'diverged' reason, its state is reset to finite values,
+    and the other environment steps on."""
+    from auvlab.envs.vector import DataCollectionVectorEnv
+
+    env = DataCollectionVectorEnv(num_envs=2, sea="es", n_auvs=2)
+    env.reset(seed=1)
+    env.core.nu[1, 0] = np.nan  # env 0, AUV 1
+    r = env.core.step(np.zeros((2, 2, 3)))
+    assert r.terminated.tolist() == [True, False]
+    assert r.info["terminated_by"]["diverged"].tolist() == [True, False]
+    assert np.isfinite(env.core.eta).all() and np.isfinite(env.core.nu).all()
+    assert np.isfinite(r.obs).all()

@@ -48,6 +48,7 @@ from auvlab.control import base as cb
 from auvlab.control.registry import make_controller
 from auvlab.envs.config import EnvOptions
 from auvlab.envs.draws import (
+    NORMAL_FILL_ADDRESS,
     PARALLEL_ROWS,
     RowGenerators,
     every_row,
@@ -56,12 +57,14 @@ from auvlab.envs.draws import (
 )
 from auvlab.envs.kernels import (
     LIMITS,
+    OBSERVE_FEW_BELOW,
     action_references,
     assemble_observation,
     data_collection_step_drawing,
     env_kernels,
     ideal_env_substeps,
     limit_checks,
+    observe_few,
     seabed_bounds,
     sonar_ranges,
     usv_follow,
@@ -222,6 +225,9 @@ class BatchedCore:
     observation_backend: str = "numba"
     """'numba': the compiled Eq. (5) assembly; 'numpy': its reference (for tests). Set on an
     instance to switch one core."""
+    observe_few_path: bool = True
+    """Whether a few vehicles without USBL observe in one compiled call
+    (:func:`~auvlab.envs.kernels.observe_few`); False: the general path (the same bits)."""
 
     def __init__(self, n_envs: int, options: EnvOptions) -> None:
         if n_envs < 1:
@@ -273,6 +279,17 @@ class BatchedCore:
         self._seabed_bounds = seabed_bounds(self.bathy.depth, self.bathy.dx, self.bathy.dy)
         self._every = np.ones(n_envs, dtype=bool)  # "every environment" masks (never written)
         self._every.setflags(write=False)
+        # observe_few's constant arguments: the noise layout and sensor constants, the sonar's
+        # and the assembly's
+        need, imu, b, obs_ = self._noise_layout(0), sensors.imu, self.bathy, self.obstacles
+        self._few_args = (
+            np.array([need["depth"], need["att"], need["gyro"], need["sonar"]], np.int64),
+            np.array([sensors.depth.bias, sensors.depth.noise_std]),
+            np.array([float(np.deg2rad(imu.attitude_noise_deg)), *imu.gyro_bias,
+                      imu.gyro_noise_std]),
+            (self.beams, b.depth, b.x0, b.y0, b.dx, b.dy, obs_.center, obs_.radius,
+             so.max_range, so.step, *self._seabed_bounds),
+            (self._scale_vec, self._adcp_bias, self._sonar_noise))
         # the step kernels' constant arguments, packed once (the options and config are fixed)
         a, st = options.action, options.station
         self._ref_scales = np.array([a.pitch_max_rad, a.yaw_rate_max_rps, a.rpm_max, st.rpm_max,
@@ -455,8 +472,10 @@ class BatchedCore:
             ref[hv, cb.REF_N] = st.rpm_max * np.clip(dist / st.radius_m - 1.0, 0.0, 1.0)
         return ref
 
-    def _simulate(self, ref: F64, active: NDArray[np.bool_]) -> F64:
-        """Run the sub-steps in place; returns the (B, K, 3) ADCP noise used."""
+    def _simulate(self, ref: F64, active: NDArray[np.bool_]
+                  ) -> tuple[F64, NDArray[np.bool_]]:
+        """Run the sub-steps in place; returns the (B, 3) ADCP-measured water velocity of the
+        last sub-step (the observation's) and the (B,) vehicles whose pose is not finite."""
         B, K, N = self.n_envs * self.n_auvs, self.n_sub, self.n_auvs
         noise = np.zeros((B, K, 3))
         adcp = self.sensors.adcp
@@ -475,13 +494,15 @@ class BatchedCore:
                 for e in np.flatnonzero(active):
                     noise[e * N:(e + 1) * N, -1] = self.rngs[e].normal(
                         0.0, adcp.noise_std, (N, 3))
-        else:
-            kern = env_kernels(self.controller.law)[1 if B < SERIAL_BELOW else 0]
-            kern(self._cp, self.controller.state.data, self._p, self.seas,
-                 N, self.eta, self.nu, self.ua, ref, noise, t0, self.dt, K, self._method,
-                 self.log_eta, self.log_nu, self.log_ua, self.log_vw, *self._geo, self.log_speed,
-                 self.log_alt)
-        return noise
+            return (self.log_vw[:, -1] + noise[:, -1],
+                    ~np.logical_and.reduce(np.isfinite(self.eta), axis=1))
+        kern = env_kernels(self.controller.law)[1 if B < SERIAL_BELOW else 0]
+        vw_meas, diverged = np.empty((B, 3)), np.empty(B, dtype=bool)
+        kern(self._cp, self.controller.state.data, self._p, self.seas,
+             N, self.eta, self.nu, self.ua, ref, noise, t0, self.dt, K, self._method,
+             self.log_eta, self.log_nu, self.log_ua, self.log_vw, *self._geo, self.log_speed,
+             self.log_alt, vw_meas, diverged)
+        return vw_meas, diverged
 
     def _power(self, hovering: NDArray[np.bool_]) -> tuple[F64, F64]:
         """(n_envs, n_auvs, K) electrical power at each sub-step and (n_envs, n_auvs) its mean
@@ -517,9 +538,8 @@ class BatchedCore:
         hovering = self._hovering()
         start = self.positions.copy()
         ref = self.references(np.asarray(action).reshape(E, N, 3), hovering)
-        noise = self._simulate(ref, active)
-        self.vw_obs = self.log_vw[:, -1] + noise[:, -1]
-        diverged = ~np.logical_and.reduce(np.isfinite(self.eta), axis=1).reshape(E, N)
+        self.vw_obs, diverged = self._simulate(ref, active)
+        diverged = diverged.reshape(E, N)
         if np.logical_or.reduce(diverged, axis=None):  # (= .all, .any: without their wrappers)
             self._sanitize()
         pos_sub = self.log_eta[..., :3].reshape(E, N, K, 3)
@@ -558,7 +578,7 @@ class BatchedCore:
         info["time_s"] = self.time_s.copy()
         info["power_w"] = power_w
         done = terminated | truncated
-        if done.any():
+        if np.logical_or.reduce(done):
             info["episode"] = self.summary()
         if self.record_env is not None and active[self.record_env]:
             self._record_step(info)
@@ -657,12 +677,10 @@ class BatchedCore:
         sn = self.sensors
         goal_true = self._goal(rows)
         n_goal = goal_true.shape[1] if self._goal_is_target else 0
-        # one block of standard normals per environment, in a fixed order
-        need = {"usbl": 3 * (N + n_goal) if self.opts.usbl and not sn.usbl.noiseless else 0,
-                "depth": 0 if sn.depth.noiseless else N,
-                "att": 0 if sn.imu.noiseless else 3 * N,
-                "gyro": 0 if sn.imu.noiseless else 3 * N,
-                "sonar": 0 if sn.sonar.noiseless else S * N}
+        if (self.observe_few_path and R * N < OBSERVE_FEW_BELOW and NORMAL_FILL_ADDRESS
+                and not self.opts.usbl and self._backend("observation_backend") == "numba"):
+            return self._observe_few(rows, eta, nu, vw, goal_true, events)
+        need = self._noise_layout(n_goal)
         total = sum(need.values())
         z = np.zeros((R, total))
         if total:
@@ -711,6 +729,35 @@ class BatchedCore:
         if self._backend("observation_backend") == "numba":
             return self._assemble_numba(m)
         return self._assemble_numpy(m)
+
+    def _noise_layout(self, n_goal: int) -> dict[str, int]:
+        """Standard normals per environment and observation, by sensor, in drawing order (one
+        block per environment): USBL fixes (the AUVs', then ``n_goal`` goals'), depth, attitude,
+        gyro, sonar; 0 for a noiseless sensor."""
+        sn, N = self.sensors, self.n_auvs
+        return {"usbl": 3 * (N + n_goal) if self.opts.usbl and not sn.usbl.noiseless else 0,
+                "depth": 0 if sn.depth.noiseless else N,
+                "att": 0 if sn.imu.noiseless else 3 * N,
+                "gyro": 0 if sn.imu.noiseless else 3 * N,
+                "sonar": 0 if sn.sonar.noiseless else self.n_sonar * N}
+
+    def _observe_few(self, rows: NDArray[np.int64], eta: F64, nu: F64, vw: F64, goal: F64,
+                     events: Any) -> NDArray[np.float32]:
+        """:meth:`_observe` without USBL for a few vehicles in one compiled call
+        (:func:`~auvlab.envs.kernels.observe_few`; the same draws and bits as the general
+        path, which ``tests/envs/test_kernels.py`` checks)."""
+        R, N = rows.size, self.n_auvs
+        B = R * N
+        layout, dep, imu_n, sonar, assembly = self._few_args
+        task = np.asarray(self._task_obs(rows, eta, events), dtype=np.float64)
+        out = np.empty((B, self.obs_dim), dtype=np.float32)
+        observe_few(NORMAL_FILL_ADDRESS, self.rngs.take(rows).bitgen, layout,
+                    np.ascontiguousarray(eta.reshape(B, 6)), np.ascontiguousarray(nu.reshape(B, 6)),
+                    np.ascontiguousarray(vw.reshape(B, 3)),
+                    np.ascontiguousarray(np.broadcast_to(goal, (R, N, 3)).reshape(B, 3)),
+                    np.ascontiguousarray(task.reshape(B, -1)), N, dep, imu_n, *sonar, *assembly,
+                    out)
+        return out.reshape(R, N, self.obs_dim)
 
     def _backend(self, name: str) -> str:
         """The value of the backend switch ``name``: 'numba' (compiled) or 'numpy' (reference)."""

@@ -48,16 +48,18 @@ from numba import njit, prange, types
 from numba.extending import intrinsic
 from numpy.typing import NDArray
 
-__all__ = ["COMPILED_NORMAL_ROWS", "NORMAL_FILL_COMPILED", "PARALLEL_ROWS", "RowGenerators",
+__all__ = ["COMPILED_NORMAL_ROWS", "NORMAL_FILL_ADDRESS", "NORMAL_FILL_COMPILED", "PARALLEL_ROWS",
+           "RowGenerators", "standard_normal_row",
            "poisson_rows", "standard_normal_rows", "poisson_row", "valid_means", "every_row"]
 
 #: Active rows from which the draws run on numba's threads (below, one thread: a parallel
 #: launch costs more than a few rows of draws).
 PARALLEL_ROWS = 32
 #: Active rows from which :func:`standard_normal_rows` calls NumPy's fill function from compiled
-#: code; below, ``Generator.standard_normal`` row by row is cheaper (~3 us a row against ~12 us
-#: for the compiled call's dispatch and checks).
-COMPILED_NORMAL_ROWS = 4
+#: code (below, ``Generator.standard_normal`` row by row). Since the compiled kernels take the
+#: output array itself (no ``ctypes`` address built in Python) the compiled call is the cheaper
+#: one from a single row: 6.5 us against 9.0 us for one row of 120 (2026-12-18).
+COMPILED_NORMAL_ROWS = 1
 
 #: NumPy's switch from the multiplication method to PTRS.
 _MULT_MAX = 10.0
@@ -339,6 +341,9 @@ _NORMAL_FILL = _normal_fill_address()
 #: Whether :func:`standard_normal_rows` calls NumPy's fill function from compiled code (else it
 #: loops over ``Generator.standard_normal``; the numbers are the same either way).
 NORMAL_FILL_COMPILED = bool(_NORMAL_FILL)
+#: The address of NumPy's fill function for compiled callers of :func:`standard_normal_row`
+#: (0 where this NumPy build does not export it: they must then draw in Python).
+NORMAL_FILL_ADDRESS = _NORMAL_FILL
 
 
 @intrinsic
@@ -360,17 +365,27 @@ def _fill_normal(typingctx, fn, bitgen, n, ptr):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _normal_rows_serial(fn, bitgens, base, row_bytes, n, active):  # type: ignore[no-untyped-def]
+def standard_normal_row(fn, bitgens, out, e):  # type: ignore[no-untyped-def]
+    """Row ``e`` of ``out`` (2-D, C-contiguous float64) as ``Generator.standard_normal(out=
+    out[e])`` of the generator whose ``bitgen_t`` address is ``bitgens[e]``
+    (:attr:`RowGenerators.bitgen`), ``fn`` being :data:`NORMAL_FILL_ADDRESS` (compiled callers;
+    it must not be 0)."""
+    if out.shape[1]:
+        _fill_normal(fn, bitgens[e], out.shape[1], np.int64(out[e:e + 1].ctypes.data))
+
+
+@njit(cache=True)
+def _normal_rows_serial(fn, bitgens, out, active):  # type: ignore[no-untyped-def]
     for e in range(bitgens.shape[0]):
         if active[e]:
-            _fill_normal(fn, bitgens[e], n, base + e * row_bytes)
+            standard_normal_row(fn, bitgens, out, e)
 
 
 @njit(cache=True, parallel=True)
-def _normal_rows_parallel(fn, bitgens, base, row_bytes, n, active):  # type: ignore[no-untyped-def]
+def _normal_rows_parallel(fn, bitgens, out, active):  # type: ignore[no-untyped-def]
     for e in prange(bitgens.shape[0]):
         if active[e]:
-            _fill_normal(fn, bitgens[e], n, base + e * row_bytes)
+            standard_normal_row(fn, bitgens, out, e)
 
 
 def standard_normal_rows(gens: Sequence[np.random.Generator], out: NDArray[np.float64],
@@ -400,4 +415,4 @@ def standard_normal_rows(gens: Sequence[np.random.Generator], out: NDArray[np.fl
         return
     g = _rows_of(gens)
     kern = _pick(_normal_rows_serial, _normal_rows_parallel, g, rows)
-    kern(_NORMAL_FILL, g.bitgen, out.ctypes.data, out.strides[0], out.shape[1], active)
+    kern(_NORMAL_FILL, g.bitgen, out, active)

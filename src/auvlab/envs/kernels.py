@@ -51,7 +51,7 @@ from auvlab.control.base import (
     REF_Z,
 )
 from auvlab.control.ideal import ideal_substep
-from auvlab.envs.draws import poisson_row, valid_means
+from auvlab.envs.draws import poisson_row, standard_normal_row, valid_means
 from auvlab.sim.sea.kernels import water_velocity_point
 from auvlab.sim.vehicle.kernels import attitude_trig, substep_trig
 from auvlab.tasks.kernels import data_collection_step
@@ -63,6 +63,8 @@ __all__ = [
     "bilinear_depth",
     "seabed_bounds",
     "assemble_observation",
+    "observe_few",
+    "OBSERVE_FEW_BELOW",
     "action_references",
     "usv_follow",
     "data_collection_step_drawing",
@@ -114,6 +116,10 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
         ls[k] = _speed_through_water(c1, s1, c2, s2, c3, s3, v, vw)
         lh[k] = bilinear_depth(depth, grid[0], grid[1], grid[2], grid[3], e[0], e[1], idx,
                                idy) - e[2]
+    finite = True
+    for i in range(6):
+        finite = finite and math.isfinite(e[i])
+    return not finite
 
 
 @functools.cache
@@ -121,7 +127,8 @@ def env_kernels(law):  # type: ignore[no-untyped-def]
     """The environment sub-step kernels with ``law`` bound in: ``(parallel, serial)``.
 
     Each kernel is ``kernel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub,
-    method, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt)`` and runs
+    method, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt, vw_meas,
+    diverged)`` and runs
     ``n_sub`` closed-loop sub-steps of every vehicle of every environment, in place
     (``prange`` over vehicles in ``parallel``; ``serial`` is one thread, for small batches):
 
@@ -140,6 +147,9 @@ def env_kernels(law):  # type: ignore[no-untyped-def]
       (:class:`~auvlab.sim.terrain.Bathymetry`).
     * log_speed: (B, n_sub) speed through the water after each sub-step [m/s].
     * log_alt: (B, n_sub) altitude above the seabed after each sub-step [m].
+    * vw_meas: (B, 3) written: the last sub-step's ADCP-measured water velocity (true plus
+      noise, what the law saw; the observation reports it) [m/s].
+    * diverged: (B,) bool, written: whether the vehicle's pose is no longer finite.
 
     The law is bound in, not passed, for the reason of
     :func:`auvlab.control.closed_loop.closed_loop_kernels` (numba types a dispatcher argument
@@ -149,13 +159,14 @@ def env_kernels(law):  # type: ignore[no-untyped-def]
     # one body compiled twice (prange is range where parallel is off); safe only because these
     # closures are not cached on disk (see _sonar_parallel in auvlab.envs.kernels)
     def kernel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
-               log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt):
+               log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt, vw_meas,
+               diverged):
         for b in prange(eta.shape[0]):
             env = b // n_auvs
-            _one_vehicle(law, cp, cs[b], p, seas[env], eta[b], nu[b], ua[b], ref[b], noise[b],
-                         t0[env], dt, n_sub, method, log_eta[b], log_nu[b], log_ua[b],
-                         log_vw[b], np.empty(3), np.empty(3), np.empty(3), depth, grid,
-                         log_speed[b], log_alt[b])
+            diverged[b] = _one_vehicle(
+                law, cp, cs[b], p, seas[env], eta[b], nu[b], ua[b], ref[b], noise[b], t0[env],
+                dt, n_sub, method, log_eta[b], log_nu[b], log_ua[b], log_vw[b], np.empty(3),
+                vw_meas[b], np.empty(3), depth, grid, log_speed[b], log_alt[b])
 
     return njit(parallel=True)(kernel), njit(kernel)
 
@@ -635,3 +646,62 @@ def assemble_observation(eta, nu, vw, pos_obs, goal, ranges, task, n_auvs, depth
             c += 3
         for k in range(T):
             o[c + k] = _finite_clip(task[b, k])
+
+
+#: :func:`observe_few` serves batches below this many vehicles; larger ones draw, march the
+#: sonar and assemble on numba's threads, where the Python between the calls is negligible.
+OBSERVE_FEW_BELOW = 32
+
+
+@njit(cache=True)
+def observe_few(fill, bitgens, layout, eta, nu, vw, goal, task, n_auvs, depth_noise, imu_noise,  # type: ignore[no-untyped-def]
+                beams, depth, x0, y0, dx, dy, centers, radii, max_range, step, d_min, slope,
+                scales, adcp_bias, sonar_noise, out):
+    """The observation of a few environments without USBL in one call, bit for bit
+    ``BatchedCore._observe``'s general path: each environment's block of standard normals,
+    the measured depth and the IMU noise made from it, the sonar ranges and
+    :func:`assemble_observation`.
+
+    Args:
+        fill: :data:`~auvlab.envs.draws.NORMAL_FILL_ADDRESS` (not 0).
+        bitgens: (R,) the environments' ``bitgen_t`` addresses
+            (:attr:`~auvlab.envs.draws.RowGenerators.bitgen`); each draws one block.
+        layout: (4,) int64 standard normals per environment for the depth sensor (N or 0), the
+            attitude (3N or 0), the gyro (3N or 0) and the sonar (S N or 0), in that order.
+        eta, nu, vw, goal, task: (B, ...) as :func:`assemble_observation` (B = R n_auvs), with
+            ``eta`` also the poses the sonar casts from.
+        depth_noise: depth sensor bias and noise std [m].
+        imu_noise: attitude noise std [rad], then the gyro's bias (3) [rad/s] and noise std.
+        beams ... slope: the sonar's arguments (:func:`sonar_ranges`).
+        scales, adcp_bias, sonar_noise, out: as :func:`assemble_observation`.
+    """
+    R, N = bitgens.shape[0], n_auvs
+    B, S = eta.shape[0], beams.shape[0]
+    n_dep, n_att, n_gyr, n_son = layout[0], layout[1], layout[2], layout[3]
+    o_att, o_gyr = n_dep, n_dep + n_att
+    o_son = o_gyr + n_gyr
+    z = np.zeros((R, o_son + n_son))
+    for e in range(R):
+        standard_normal_row(fill, bitgens, z, e)
+    # the numpy path's arithmetic, element by element: (z + bias) + std n, scale n, bias + std n
+    pos = np.empty((B, 3))
+    att_rv = np.empty((B if n_att else 0, 3))
+    gyro = np.zeros((B, 3))
+    sonar_z = np.empty((B if n_son else 0, S))
+    for b in range(B):
+        e, i = b // N, b % N
+        pos[b, 0], pos[b, 1], pos[b, 2] = eta[b, 0], eta[b, 1], eta[b, 2]
+        if n_dep:
+            pos[b, 2] = (eta[b, 2] + depth_noise[0]) + depth_noise[1] * z[e, i]
+        if n_att:
+            for c in range(3):
+                att_rv[b, c] = imu_noise[0] * z[e, o_att + 3 * i + c]
+                gyro[b, c] = imu_noise[1 + c] + imu_noise[4] * z[e, o_gyr + 3 * i + c]
+        if n_son:
+            for k in range(S):
+                sonar_z[b, k] = z[e, o_son + S * i + k]
+    ranges = np.empty((B, S))
+    _sonar_serial(eta, beams, depth, x0, y0, dx, dy, centers, radii, max_range, step, d_min,
+                  slope, ranges)
+    assemble_observation(eta, nu, vw, pos, goal, ranges, task, N, depth, x0, y0, dx, dy, scales,
+                         adcp_bias, att_rv, gyro, sonar_z, sonar_noise, out)
