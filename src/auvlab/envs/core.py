@@ -23,7 +23,10 @@ Every adapter (Gymnasium env, PettingZoo ``ParallelEnv``, native ``VectorEnv``) 
    from a USV that follows the AUVs; all noiseless when ``noise=False``. The noise is drawn
    and the USBL fixes made here; the vector is assembled by the compiled
    :func:`~auvlab.envs.kernels.assemble_observation` (``observation_backend = "numpy"`` runs
-   its reference, the :mod:`auvlab.tasks.observation` functions, instead).
+   its reference, the :mod:`auvlab.tasks.observation` functions, instead). Fewer than
+   :data:`~auvlab.envs.kernels.OBSERVE_FEW_BELOW` vehicles without USBL (a single env, a
+   training batch of 8) do all of it in one compiled call,
+   :func:`~auvlab.envs.kernels.observe_few`, with the same draws and bits.
 
 **Randomness.** Each environment of the batch owns one ``np.random.Generator`` and every draw
 for that environment (episode layout, sea phases, Poisson arrivals, target manoeuvres, sensor

@@ -22,6 +22,10 @@ range unchanged and cuts the lookups of a beam in open water from one per sample
 rotations, quaternion with IMU noise, scaling, other AUVs); its numpy reference is
 ``BatchedCore._assemble_numpy``. It replaces about 30 small numpy calls per step (``auvlab
 bench env``: the single environment 1.38x faster together with the sonar change).
+:func:`observe_few` is the whole observation of a few vehicles without USBL in one call: each
+environment's standard normals drawn, the measured depth and IMU noise made from them, the
+sonar and the assembly (``auvlab bench ab``, 2026-12-18: the single environment 1.24x faster
+together with the env kernel's last measured water velocity and divergence flags).
 
 :func:`action_references` (paper Eq. (6) and station keeping), :func:`limit_checks` (the
 termination limits) and :func:`usv_follow` (the USV's move) are small NumPy pieces of every step
