@@ -112,7 +112,7 @@ def test_shared_generator_draws_in_row_order() -> None:
 
 
 # --------------------------------------------------------------------------- standard normals
-@pytest.mark.parametrize("n", [2, 6, 64])  # NumPy's loop, one thread, the threaded kernel
+@pytest.mark.parametrize("n", [2, 6, 64])  # the compiled fill: one thread (2, 6), threaded (64)
 def test_standard_normal_rows_bit_identical(n: int) -> None:
     from auvlab.envs.draws import standard_normal_rows
 
@@ -266,3 +266,24 @@ def test_row_generators_copy_and_pickle_draw_from_their_own_generators() -> None
         lam = np.full((n, 3), 3.0)
         np.testing.assert_array_equal(poisson_rows(twin, lam, np.ones(n, dtype=bool)),
                                       poisson_rows(rows, lam, np.ones(n, dtype=bool)))
+
+
+def test_standard_normal_row_refuses_what_it_cannot_fill() -> None:
+    """The compiled callers' row fill writes through a pointer, so it checks what a pointer
+    write needs: a fill function, an existing row, a contiguous row, a writeable array."""
+    from numba.core.errors import TypingError
+
+    from auvlab.envs.draws import NORMAL_FILL_ADDRESS, RowGenerators, standard_normal_row
+
+    g = RowGenerators([np.random.default_rng(1), np.random.default_rng(2)])
+    out = np.zeros((2, 6))
+    standard_normal_row(NORMAL_FILL_ADDRESS, g.bitgen, out, 1)
+    np.testing.assert_array_equal(out[1], np.random.default_rng(2).standard_normal(6))
+    assert not out[0].any()
+    for fn, arr, e in ((0, out, 0), (NORMAL_FILL_ADDRESS, out, 2),
+                       (NORMAL_FILL_ADDRESS, np.zeros((2, 12))[:, ::2], 0)):
+        with pytest.raises(ValueError, match="standard_normal_row"):
+            standard_normal_row(fn, g.bitgen, arr, e)
+    ro = np.broadcast_to(np.zeros(6), (2, 6))
+    with pytest.raises(TypingError):
+        standard_normal_row(NORMAL_FILL_ADDRESS, g.bitgen, ro, 0)

@@ -346,3 +346,16 @@ def test_a_vehicle_that_diverges_ends_its_episode_and_only_its() -> None:
     assert r.info["terminated_by"]["diverged"].tolist() == [True, False]
     assert np.isfinite(env.core.eta).all() and np.isfinite(env.core.nu).all()
     assert np.isfinite(r.obs).all()
+
+
+def test_core_reset_rows_and_sensors_are_checked() -> None:
+    """Resetting a row twice or a row that does not exist is refused with the rows named; the
+    sensors the kernels' constants were packed from cannot be replaced afterwards."""
+    from auvlab.envs.vector import DataCollectionVectorEnv
+
+    core = DataCollectionVectorEnv(num_envs=2, sea="calm", n_auvs=1).core
+    for rows in ([0, 0], [2], [-1]):
+        with pytest.raises(ValueError, match="distinct environment indices"):
+            core.reset(rows, [np.random.default_rng(0)] * len(rows))
+    with pytest.raises(AttributeError):
+        core.sensors = core.sensors  # type: ignore[misc]

@@ -263,7 +263,7 @@ class BatchedCore:
                 k: getattr(sensors, k).model_copy(update={"noiseless": True})
                 for k in ("adcp", "sonar", "usbl", "imu", "depth")
             })
-        self.sensors = sensors
+        self._sensors = sensors
         self._usbl = Usbl(sensors.usbl)
         self.beams = beam_directions(sensors.sonar)
         self.n_sonar = int(self.beams.shape[0])
@@ -360,6 +360,13 @@ class BatchedCore:
         self._rngs = gens if isinstance(gens, RowGenerators) else RowGenerators(gens)
 
     @property
+    def sensors(self) -> Any:
+        """The sensor configuration (:class:`~auvlab.sim.world.SensorsConfig`), fixed at
+        construction: the observation and sub-step kernels' constants are packed from it once,
+        so it has no setter (build a new environment for other sensors)."""
+        return self._sensors
+
+    @property
     def positions(self) -> F64:
         """(n_envs, n_auvs, 3) true AUV positions, NED [m]."""
         return self.eta[:, :3].reshape(self.n_envs, self.n_auvs, 3)
@@ -385,6 +392,10 @@ class BatchedCore:
             (len(rows), n_auvs, D) float32 initial observations.
         """
         rows = np.asarray(rows, dtype=np.int64).reshape(-1)
+        if rows.size and (rows.min() < 0 or rows.max() >= self.n_envs
+                          or np.unique(rows).size != rows.size):
+            raise ValueError(f"reset: rows must be distinct environment indices in "
+                             f"[0, {self.n_envs}), got {rows.tolist()}")
         for e, g in zip(rows, rngs, strict=True):
             self.rngs[e] = g
         starts = []

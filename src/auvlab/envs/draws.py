@@ -58,7 +58,9 @@ PARALLEL_ROWS = 32
 #: Active rows from which :func:`standard_normal_rows` calls NumPy's fill function from compiled
 #: code (below, ``Generator.standard_normal`` row by row). Since the compiled kernels take the
 #: output array itself (no ``ctypes`` address built in Python) the compiled call is the cheaper
-#: one from a single row: 6.5 us against 9.0 us for one row of 120 (2026-12-18).
+#: one from a single row when the caller passes a :class:`RowGenerators`, as the environment
+#: cores do: 6.5 us against 9.0 us for one row of 120 (2026-12-18). A plain list pays ~2 us more
+#: for the RowGenerators built from it.
 COMPILED_NORMAL_ROWS = 1
 
 #: NumPy's switch from the multiplication method to PTRS.
@@ -366,12 +368,22 @@ def _fill_normal(typingctx, fn, bitgen, n, ptr):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def standard_normal_row(fn, bitgens, out, e):  # type: ignore[no-untyped-def]
-    """Row ``e`` of ``out`` (2-D, C-contiguous float64) as ``Generator.standard_normal(out=
-    out[e])`` of the generator whose ``bitgen_t`` address is ``bitgens[e]``
-    (:attr:`RowGenerators.bitgen`), ``fn`` being :data:`NORMAL_FILL_ADDRESS` (compiled callers;
-    it must not be 0)."""
-    if out.shape[1]:
-        _fill_normal(fn, bitgens[e], out.shape[1], np.int64(out[e:e + 1].ctypes.data))
+    """Row ``e`` of ``out`` (2-D float64) as ``Generator.standard_normal(out=out[e])`` of the
+    generator whose ``bitgen_t`` address is ``bitgens[e]`` (:attr:`RowGenerators.bitgen`),
+    ``fn`` being :data:`NORMAL_FILL_ADDRESS` (for compiled callers).
+
+    Raises:
+        ValueError: ``fn`` is 0, ``e`` is not a row, or the row is not contiguous (NumPy's
+            fill writes ``out.shape[1]`` doubles from the row's first element). A read-only
+            ``out`` does not compile (the row is written once by index first, for that).
+    """
+    n = out.shape[1]
+    if fn == 0 or not 0 <= e < out.shape[0] or (n > 1 and out.strides[1] != 8):
+        raise ValueError("standard_normal_row: no fill function, no such row, or a row that "
+                         "is not contiguous")
+    if n:
+        out[e, 0] = 0.0  # numba refuses this for a read-only array: no write through a pointer
+        _fill_normal(fn, bitgens[e], n, np.int64(out[e:e + 1].ctypes.data))
 
 
 @njit(cache=True)
