@@ -697,10 +697,10 @@ def observe_few(fill, bitgens, layout, eta, nu, vw, goal, task, n_auvs, depth_no
         pos[b, 0], pos[b, 1], pos[b, 2] = eta[b, 0], eta[b, 1], eta[b, 2]
         if n_dep:
             pos[b, 2] = (eta[b, 2] + depth_noise[0]) + depth_noise[1] * z[e, i]
-        if n_att:
-            for c in range(3):
-                att_rv[b, c] = imu_noise[0] * z[e, o_att + 3 * i + c]
-                gyro[b, c] = imu_noise[1 + c] + imu_noise[4] * z[e, o_gyr + 3 * i + c]
+        for c in range(3 if n_att else 0):
+            att_rv[b, c] = imu_noise[0] * z[e, o_att + 3 * i + c]
+        for c in range(3 if n_gyr else 0):
+            gyro[b, c] = imu_noise[1 + c] + imu_noise[4] * z[e, o_gyr + 3 * i + c]
         if n_son:
             for k in range(S):
                 sonar_z[b, k] = z[e, o_son + S * i + k]
