@@ -27,6 +27,23 @@ def test_scripted_guidance_serves_nodes(controller: str) -> None:
     assert aggregate(rows)[0]["ssn"] >= 3.0 > aggregate(rand)[0]["ssn"]
 
 
+def test_scripted_guidance_tracks_the_target_without_collisions() -> None:
+    """Slots above and below the target and the obstacle terms: with neither, all 20 of 20 ES
+    episodes ended in a collision, after 194 s on average (2026-12-18); the guidance as it
+    was fails this test at step 43."""
+    from auvlab.envs.vector import TargetTrackingVectorEnv
+
+    venv = TargetTrackingVectorEnv(num_envs=4, sea="es", n_auvs=2, controller="s-surface")
+    venv.reset(seed=12345)
+    guide = ScriptedGuidance(venv.core)
+    in_range = 0
+    for _ in range(300):
+        _, _, term, _, info = venv.step(guide.act().reshape(4, -1))
+        assert not term.any(), info["terminated_by"]
+        in_range += int((info["target_distance_m"] <= 30.0).any(axis=1).sum())
+    assert in_range >= 0.6 * 4 * 300
+
+
 def test_scripted_warmup_seeds_the_buffer_and_pretrains(tmp_path: Path) -> None:
     cfg = TrainConfig(controller="ideal", sea="calm", n_auvs=2, steps=400, seed=0, n_envs=4,
                       episode_s=60.0, profile="demo", warmup="scripted",

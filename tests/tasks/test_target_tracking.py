@@ -99,7 +99,18 @@ def test_reward_terms_by_hand() -> None:
     np.testing.assert_array_equal(terms["connectivity"], [[0.0, 0.0]])
     np.testing.assert_array_equal(terms["energy"], [[-100.0, -50.0]])
     r = tt.reward(CFG, terms)
-    np.testing.assert_allclose(r[0, 0], 1.0 + want - 1.0)
+    np.testing.assert_allclose(r[0, 0], 1.0 + want - CFG.weights.energy * 100.0)
+
+
+def test_a_step_in_range_at_cruise_earns_reward() -> None:
+    """The default weights must not pay for crashing: a step alive near the target at cruise
+    power (~480 W per AUV under ES) earns more than the 0 of the steps a terminated episode no
+    longer has. At the earlier 0.01 / W it earned 1 - 4.8 < 0."""
+    target = np.array([[100.0, 150.0, 20.0]])
+    p = np.array([[[120.0, 150.0, 14.5], [100.0, 165.0, 25.5]]])  # slots above and below
+    terms = tt.reward_terms(CFG, target, p, np.full((1, 2), 45.0), np.full((1, 2), 480.0))
+    assert (terms["tracking"] == 1.0).all() and (terms["collision"] == 0.0).all()
+    assert (tt.reward(CFG, terms) > 0.0).all()
 
 
 def test_communication_term_beyond_range() -> None:

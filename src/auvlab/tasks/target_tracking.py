@@ -83,8 +83,12 @@ _DEFAULT_OBSTACLES = (
 class TrackingRewardWeights(StrictModel):
     """λ of paper Eq. (7) for target tracking; field names equal the reward-term names (≥ 0).
 
-    Defaults make a 1 m error of each kind cost about the same and keep the energy term near
-    −1 per step at cruise; they are the LLM loop's starting point, not tuned values.
+    Defaults make a 1 m error of each kind cost about the same; they are the LLM loop's
+    starting point, not tuned values. The energy weight keeps cruise (~480 W per AUV under ES)
+    near −0.25 per step, below the +1 of a step in range, so that a step alive near the
+    target earns reward. At the earlier 0.01 / W cruise cost ~−5 per step: every step alive
+    lowered the return, an early collision was the best return an agent could get, and the
+    policy shipped until 2026-12-18, trained on it, crashed in all 10 evaluation episodes.
     """
 
     tracking: float = Field(1.0, ge=0.0, description="in-range bonus / out-of-range per range")
@@ -92,7 +96,7 @@ class TrackingRewardWeights(StrictModel):
     depth_band: float = Field(1.0, ge=0.0, description="per m inside the seabed/surface band")
     communication: float = Field(1.0, ge=0.0, description="per range beyond the link range")
     connectivity: float = Field(1.0, ge=0.0, description="1 − λ₂/N, for N > 2")
-    energy: float = Field(0.01, ge=0.0, description="per W")
+    energy: float = Field(0.0005, ge=0.0, description="per W")
     scale: float = Field(1.0, gt=0.0, description="overall factor")
 
 
