@@ -114,7 +114,7 @@ def test_kill_then_resume_redoes_nothing(tmp_path: Path, monkeypatch: pytest.Mon
 
 @pytest.mark.slow
 def test_heuristic_from_under_regulated_yaw_improves_and_stops(tmp_path: Path) -> None:
-    """The issue's requirement on the real task (1.5 min on 2 cores on 2026-12-18; 19 min on
+    """The issue's requirement on the real task (1.4-1.5 min on 2 cores on 2026-12-18; 19 min on
     2026-12-15, before the stacked TD3 engine and the compiled environment step).
 
     "It stops by itself" is checked against the issue's termination criteria (the selector's
@@ -136,13 +136,18 @@ def test_heuristic_from_under_regulated_yaw_improves_and_stops(tmp_path: Path) -
     last, stop = ctrl[-1], ctrl[-1]["stop"]
     assert [r["stop"] for r in ctrl[:-1]] == [None] * (len(ctrl) - 1)
     assert stop in {"advisor", "patience", "max_iterations"}
+    u = [r["utility"] for r in ctrl]
+
+    def patience_due(i: int) -> bool:  # none of the 3 utilities up to i beat the best before
+        return i >= 3 and all(u[j] <= max(u[:j]) + ctrl[j]["min_improvement"]
+                              for j in range(i - 2, i + 1))
+
+    # an advisor stop comes first; otherwise patience ends the run as soon as it is due
+    assert not any(patience_due(i) for i in range(len(ctrl) - 1))
     if stop == "advisor":
         assert last["decision"]["terminate"]
     else:  # the advisor still had changes to make
         assert not last["decision"]["terminate"] and last["decision"]["changes"]
+        assert patience_due(len(ctrl) - 1) == (stop == "patience")
     if stop == "max_iterations":
         assert len(ctrl) == 5
-    if stop == "patience":  # none of the last 3 utilities beat the stage's best before it
-        u = [r["utility"] for r in ctrl]
-        assert len(u) >= 4 and all(u[i] <= max(u[:i]) + ctrl[i]["min_improvement"]
-                                   for i in range(len(u) - 3, len(u)))

@@ -41,7 +41,7 @@ def test_scripted_guidance_tracks_the_target_without_collisions() -> None:
         _, _, term, _, info = venv.step(guide.act().reshape(4, -1))
         assert not term.any(), info["terminated_by"]
         in_range += int((info["target_distance_m"] <= 30.0).any(axis=1).sum())
-    assert in_range >= 0.6 * 4 * 300
+    assert in_range >= 0.8 * 4 * 300  # 0.88-0.90 over 4 seeds (2026-12-18)
 
 
 def test_scripted_warmup_seeds_the_buffer_and_pretrains(tmp_path: Path) -> None:

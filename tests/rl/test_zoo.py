@@ -143,6 +143,27 @@ def test_real_shipped_policy_scores_within_its_manifest_range() -> None:
     assert entry.mean["ssn"] >= 0.0 and entry.file_bytes is not None
 
 
+def test_target_tracking_policy_replays_its_manifest_at_any_thread_count() -> None:
+    """The full 10-episode score of the shipped target-tracking policy, with torch left at two
+    threads: before evaluation pinned one thread (as training does), two of its episodes came
+    out differently (the actor's matrix products summed in another order)."""
+    import torch
+
+    from auvlab.rl.evaluate import play_episodes
+    from auvlab.rl.zoo import EVAL_EPISODES, EVAL_SEED, default_manifest_path
+
+    entry = {e.name: e for e in read_manifest().policies}["target-tracking-s-surface-es"]
+    cfg = TrainConfig.model_validate(entry.config)
+    actor = load_learners(default_manifest_path().parent / entry.file)
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        _, mean, _, _ = play_episodes(cfg, EVAL_EPISODES, EVAL_SEED, actor)
+    finally:
+        torch.set_num_threads(before)
+    assert mean == entry.mean
+
+
 def test_shipped_files_stay_small() -> None:
     from auvlab.rl.zoo import default_manifest_path
 

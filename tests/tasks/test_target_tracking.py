@@ -107,7 +107,7 @@ def test_a_step_in_range_at_cruise_earns_reward() -> None:
     power (~480 W per AUV under ES) earns more than the 0 of the steps a terminated episode no
     longer has. At the earlier 0.01 / W it earned 1 - 4.8 < 0."""
     target = np.array([[100.0, 150.0, 20.0]])
-    p = np.array([[[120.0, 150.0, 14.5], [100.0, 165.0, 25.5]]])  # slots above and below
+    p = np.array([[[120.0, 150.0, 14.5], [100.0, 165.0, 25.5]]])  # one above, one below it
     terms = tt.reward_terms(CFG, target, p, np.full((1, 2), 45.0), np.full((1, 2), 480.0))
     assert (terms["tracking"] == 1.0).all() and (terms["collision"] == 0.0).all()
     assert (tt.reward(CFG, terms) > 0.0).all()

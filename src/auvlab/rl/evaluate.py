@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
+import torch as th
 from numpy.typing import NDArray
 
 from auvlab.errors import ConfigError, DataFileError
@@ -108,6 +109,9 @@ def run_episodes(learners: Actor, batch: AgentBatch, seed: int,
     Returns:
         (per-episode metric dicts in env order, the record or None).
     """
+    # one thread, as in training: the actor's matrix products split over threads sum in another
+    # order, and a target-tracking episode then differs in its last digits from the manifest's
+    th.set_num_threads(1)
     E = batch.n_envs
     obs = batch.reset(seed=seed)
     ret = np.zeros(E)

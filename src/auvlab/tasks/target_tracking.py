@@ -84,11 +84,12 @@ class TrackingRewardWeights(StrictModel):
     """λ of paper Eq. (7) for target tracking; field names equal the reward-term names (≥ 0).
 
     Defaults make a 1 m error of each kind cost about the same; they are the LLM loop's
-    starting point, not tuned values. The energy weight keeps cruise (~480 W per AUV under ES)
-    near −0.25 per step, below the +1 of a step in range, so that a step alive near the
-    target earns reward. At the earlier 0.01 / W cruise cost ~−5 per step: every step alive
-    lowered the return, an early collision was the best return an agent could get, and the
-    policy shipped until 2026-12-18, trained on it, crashed in all 10 evaluation episodes.
+    starting point, not tuned values. The energy weight keeps the scripted guidance's mean
+    power (~480 W per AUV under ES) near −0.25 per step, below the +1 of a step in range, so
+    that a step alive near the target earns reward. At the earlier 0.01 / W it cost ~−5 per
+    step: every step alive lowered the return, an early collision was the best return an
+    agent could get, and the policy shipped until 2026-12-18, trained on it, crashed in all
+    10 evaluation episodes.
     """
 
     tracking: float = Field(1.0, ge=0.0, description="in-range bonus / out-of-range per range")
