@@ -99,6 +99,9 @@ def run_episodes(learners: Actor, batch: AgentBatch, seed: int,
                  record: bool = False) -> tuple[list[dict[str, float]], Any]:
     """Play one episode in every environment of ``batch`` (env i from ``seed + i``).
 
+    Leaves torch at one thread, as :func:`auvlab.rl.train.train` does, so that scores do not
+    depend on the machine's core count.
+
     Args:
         learners: the policy (:class:`~auvlab.rl.agents.Learners`: its deterministic actor
             acts), or any :class:`Actor` such as :class:`RandomPolicy`.
