@@ -350,7 +350,8 @@ def test_a_vehicle_that_diverges_ends_its_episode_and_only_its() -> None:
 
 def test_core_reset_rows_and_sensors_are_checked() -> None:
     """Resetting a row twice or a row that does not exist is refused with the rows named; the
-    sensors the kernels' constants were packed from cannot be replaced afterwards."""
+    sensors and task constants the kernels' constants were packed from cannot be replaced
+    afterwards."""
     from auvlab.envs.vector import DataCollectionVectorEnv
 
     core = DataCollectionVectorEnv(num_envs=2, sea="calm", n_auvs=1).core
@@ -359,3 +360,5 @@ def test_core_reset_rows_and_sensors_are_checked() -> None:
             core.reset(rows, [np.random.default_rng(0)] * len(rows))
     with pytest.raises(AttributeError):
         core.sensors = core.sensors  # type: ignore[misc]
+    with pytest.raises(AttributeError):
+        core.cfg = core.cfg  # type: ignore[misc]

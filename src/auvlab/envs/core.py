@@ -238,7 +238,7 @@ class BatchedCore:
         self.opts = options
         self.n_envs = int(n_envs)
         self.n_auvs = options.n_auvs
-        self.cfg: Any = self._task_config()
+        self._cfg: Any = self._task_config()
         self.n_sub = int(self.cfg.n_substeps)
         self.n_steps = int(self.cfg.n_steps)
         self.rl_dt = float(self.cfg.rl_step_s)
@@ -358,6 +358,13 @@ class BatchedCore:
     @rngs.setter
     def rngs(self, gens: Sequence[np.random.Generator]) -> None:
         self._rngs = gens if isinstance(gens, RowGenerators) else RowGenerators(gens)
+
+    @property
+    def cfg(self) -> Any:
+        """The task constants, fixed at construction like :attr:`sensors`: the sub-step count,
+        the limits and the compiled task step's constants and reward weights are packed from
+        them once (build a new environment for other constants)."""
+        return self._cfg
 
     @property
     def sensors(self) -> Any:
