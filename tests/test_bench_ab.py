@@ -36,6 +36,13 @@ def test_env_kernel_workload_counts_vehicle_substeps() -> None:
     assert rec["baseline_median"] > 1e3 and rec["current_median"] > 1e3
 
 
+def test_in_sea_workload_counts_1024_vehicles_20_sub_steps() -> None:
+    """The full sub-step with waves (issue 3's goal): 20 sub-steps of 1024 vehicles per call."""
+    rec = compare(SRC, "in-sea", rounds=2, seconds=0.05, threads=2)
+    assert rec["unit"] == "vehicle_substeps_per_s" and rec["threads"] == 2
+    assert rec["baseline_median"] > 1e4 and rec["current_median"] > 1e4
+
+
 def _baseline(tmp_path: Path, init: str) -> Path:
     """A fake baseline checkout whose ``auvlab/__init__.py`` is ``init``."""
     pkg = tmp_path / "auvlab"

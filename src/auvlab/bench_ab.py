@@ -15,6 +15,8 @@ draws and the compiled kernel, ``BatchedCore._simulate`` with the references of
 ``BatchedCore.references``, both there since 190609a, from the same state every call; vehicle
 sub-steps/s), ``closed-loop``
 (``run_closed_loop``: 20 S-surface sub-steps of one vehicle in the ES sea per call; vehicle
+sub-steps/s), ``in-sea`` (``step_in_sea``: 20 sub-steps of 1024 vehicles in the ES sea
+under held commands, the "full sub-step with waves" of ``auvlab bench sim``; vehicle
 sub-steps/s) and ``sonar`` (``sonar_ranges`` of the 2 ``n_envs`` AUVs of a VectorEnv over the
 default seabed, after one call for 2 AUVs, as a single env makes before a VectorEnv in
 ``auvlab bench env``; vehicles/s). The baseline worker compiles its
@@ -36,10 +38,11 @@ from typing import IO, Any, NoReturn
 
 __all__ = ["WORKLOADS", "compare"]
 
-WORKLOADS = ("single-env", "vector-env", "env-kernel", "closed-loop", "sonar")
+WORKLOADS = ("single-env", "vector-env", "env-kernel", "closed-loop", "in-sea", "sonar")
 _UNITS = {"single-env": "rl_steps_per_s", "vector-env": "rl_steps_per_s",
           "env-kernel": "vehicle_substeps_per_s",
-          "closed-loop": "vehicle_substeps_per_s", "sonar": "vehicles_per_s"}
+          "closed-loop": "vehicle_substeps_per_s", "in-sea": "vehicle_substeps_per_s",
+          "sonar": "vehicles_per_s"}
 
 
 def compare(baseline_src: Path, workload: str = "single-env", *, rounds: int = 20,
@@ -210,6 +213,8 @@ def _workload(kind: str, n_envs: int) -> Callable[[], int]:
         return _env_kernel_workload(rng, n_envs)
     if kind == "sonar":
         return _sonar_workload(rng, 2 * n_envs)
+    if kind == "in-sea":
+        return _in_sea_workload(rng)
     from auvlab.control import make_controller, pack_reference
     from auvlab.control.closed_loop import run_closed_loop
     from auvlab.sim.sea.states import build_sea, sea_preset
@@ -247,6 +252,28 @@ def _env_kernel_workload(rng: Any, n_envs: int) -> Callable[[], int]:
         return 2 * n_envs * core.n_sub
 
     return kernel
+
+
+def _in_sea_workload(rng: Any, batch: int = 1024) -> Callable[[], int]:
+    import numpy as np
+
+    from auvlab.sim.in_sea import step_in_sea
+    from auvlab.sim.sea.states import build_sea, sea_preset
+    from auvlab.sim.vehicle.remus100 import Remus100Params, VehicleState
+
+    params = Remus100Params()
+    sea = build_sea(sea_preset("es"), 45.0, np.random.default_rng(0))
+    eta = np.column_stack([rng.uniform(0, 200, (batch, 2)), rng.uniform(5, 40, batch),
+                           rng.uniform(-0.2, 0.2, (batch, 2)), rng.uniform(-3, 3, batch)])
+    nu = np.column_stack([rng.uniform(1.0, 2.0, batch), rng.normal(0.0, 0.05, (batch, 5))])
+    state = VehicleState(eta, nu, np.tile([0.0, 0.0, 1000.0], (batch, 1)))
+    uc = np.column_stack([rng.uniform(-0.2, 0.2, (batch, 2)), rng.uniform(600, 1500, batch)])
+
+    def in_sea() -> int:
+        step_in_sea(params, sea, state, uc, t0=10.0, n_sub=20)
+        return 20 * batch
+
+    return in_sea
 
 
 def _sonar_workload(rng: Any, n: int) -> Callable[[], int]:

@@ -103,7 +103,7 @@ def bench_env(
 def bench_ab(
     baseline: Annotated[Path, typer.Option(help="The baseline checkout's src folder")],
     workload: Annotated[
-        str, typer.Option(help="single-env, vector-env, env-kernel, closed-loop or sonar")
+        str, typer.Option(help="single-env, vector-env, env-kernel, closed-loop, in-sea or sonar")
     ] = "single-env",
     rounds: Annotated[int, typer.Option(help="Alternations (each times both sides)")] = 20,
     seconds: Annotated[float, typer.Option(help="Length of one side's turn [s]")] = 0.5,

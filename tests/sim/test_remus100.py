@@ -280,6 +280,15 @@ def test_packed_layout_and_mass_matrix() -> None:
     np.testing.assert_allclose(DEFAULT.M @ DEFAULT.M_inv, np.eye(6), atol=1e-12)
 
 
+def test_constants_tuple_is_the_packed_entries_in_its_index_order() -> None:
+    """The rates read the packed constants as a tuple (no reference count): the tuple must be
+    exactly the packed entries that ``_CONSTANTS`` names, in that order."""
+    packed = np.arange(DEFAULT.pack().size) + 0.5  # every entry distinct
+    got = kernels._constants(packed)
+    assert got == tuple(packed[list(kernels._CONSTANTS)])
+    assert len(set(kernels._CONSTANTS)) == len(kernels._CONSTANTS)
+
+
 @njit(cache=True)
 def _closed_loop(p, eta, nu, ua, vw, dt, n):  # type: ignore[no-untyped-def]
     # a toy fused kernel in the way the controller helper will build one: per sub-step,
