@@ -15,10 +15,10 @@ draws and the compiled kernel, ``BatchedCore._simulate`` with the references of
 ``BatchedCore.references``, both there since 190609a, from the same state every call; vehicle
 sub-steps/s), ``closed-loop``
 (``run_closed_loop``: 20 S-surface sub-steps of one vehicle in the ES sea per call; vehicle
-sub-steps/s), ``in-sea`` (``step_in_sea``: 20 sub-steps of 1024 vehicles in the ES sea
-under held commands, the "full sub-step with waves" of ``auvlab bench sim``; vehicle
-sub-steps/s) and ``sonar`` (``sonar_ranges`` of the 2 ``n_envs`` AUVs of a VectorEnv over the
-default seabed, after one call for 2 AUVs, as a single env makes before a VectorEnv in
+sub-steps/s), ``in-sea`` (the ``vehicle_in_sea`` case of ``auvlab bench sim`` at batch
+1024, its inputs and call: ``step_in_sea``, 20 sub-steps in the ES sea under held commands;
+vehicle sub-steps/s) and ``sonar`` (``sonar_ranges`` of the 2 ``n_envs`` AUVs of a VectorEnv
+over the default seabed, after one call for 2 AUVs, as a single env makes before a VectorEnv in
 ``auvlab bench env``; vehicles/s). The baseline worker compiles its
 numba kernels into a fresh cache directory: a worktree's on-disk caches can be stale after a
 checkout (numba does not track inlined dependencies), and a stale cache can crash the process.
@@ -214,7 +214,7 @@ def _workload(kind: str, n_envs: int) -> Callable[[], int]:
     if kind == "sonar":
         return _sonar_workload(rng, 2 * n_envs)
     if kind == "in-sea":
-        return _in_sea_workload(rng)
+        return _in_sea_workload()
     from auvlab.control import make_controller, pack_reference
     from auvlab.control.closed_loop import run_closed_loop
     from auvlab.sim.sea.states import build_sea, sea_preset
@@ -254,24 +254,18 @@ def _env_kernel_workload(rng: Any, n_envs: int) -> Callable[[], int]:
     return kernel
 
 
-def _in_sea_workload(rng: Any, batch: int = 1024) -> Callable[[], int]:
-    import numpy as np
-
+def _in_sea_workload(batch: int = 1024) -> Callable[[], int]:
+    # the inputs and call of ``auvlab bench sim``'s vehicle_in_sea case at batch 1024
+    from auvlab.bench import _dynamics_inputs, _es_sea
     from auvlab.sim.in_sea import step_in_sea
-    from auvlab.sim.sea.states import build_sea, sea_preset
-    from auvlab.sim.vehicle.remus100 import Remus100Params, VehicleState
+    from auvlab.sim.vehicle.remus100 import Remus100Params
 
-    params = Remus100Params()
-    sea = build_sea(sea_preset("es"), 45.0, np.random.default_rng(0))
-    eta = np.column_stack([rng.uniform(0, 200, (batch, 2)), rng.uniform(5, 40, batch),
-                           rng.uniform(-0.2, 0.2, (batch, 2)), rng.uniform(-3, 3, batch)])
-    nu = np.column_stack([rng.uniform(1.0, 2.0, batch), rng.normal(0.0, 0.05, (batch, 5))])
-    state = VehicleState(eta, nu, np.tile([0.0, 0.0, 1000.0], (batch, 1)))
-    uc = np.column_stack([rng.uniform(-0.2, 0.2, (batch, 2)), rng.uniform(600, 1500, batch)])
+    params, sea, n_sub = Remus100Params(), _es_sea(), 20
+    state, uc, _ = _dynamics_inputs(batch)
 
     def in_sea() -> int:
-        step_in_sea(params, sea, state, uc, t0=10.0, n_sub=20)
-        return 20 * batch
+        step_in_sea(params, sea, state, uc, 0.0, n_sub)
+        return n_sub * batch
 
     return in_sea
 

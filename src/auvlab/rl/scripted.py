@@ -109,8 +109,8 @@ class ScriptedGuidance:
         d = goal - eta[..., :3]
         dh = np.hypot(d[..., 0], d[..., 1])
         if avoid:  # the heading pushed away from the axes inside the margin
-            hx = d[..., 0] / np.maximum(dh, 1e-9)
-            hy = d[..., 1] / np.maximum(dh, 1e-9)
+            dhm = np.maximum(dh, 1e-9)
+            hx, hy = d[..., 0] / dhm, d[..., 1] / dhm
             rel = eta[..., None, :2] - ob.center
             dist = np.hypot(rel[..., 0], rel[..., 1])
             sd = dist - ob.radius
