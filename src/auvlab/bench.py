@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from auvlab import timing
-from auvlab.sim.sea.kernels import water_velocity_point
+from auvlab.sim.sea.kernels import water_velocity_point, wave_work
 
 __all__ = [
     "BenchSettings",
@@ -212,8 +212,9 @@ def _es_sea(depth: float = 45.0) -> Any:
 def _point_loop(sea_arr: np.ndarray, n: int, dt: float) -> float:
     """``n`` point queries along a moving track, as a fused vehicle kernel makes them."""
     acc, x = 0.0, 10.0
+    work = wave_work(sea_arr)
     for i in range(n):
-        vn, ve, _ = water_velocity_point(sea_arr, x, 20.0, 10.0, i * dt)
+        vn, ve, _ = water_velocity_point(sea_arr, x, 20.0, 10.0, i * dt, work)
         x += 0.1 * dt  # the vehicle moves, so nothing is loop-invariant
         acc += vn + ve
     return acc

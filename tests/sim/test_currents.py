@@ -31,8 +31,9 @@ def test_current_adds_to_waves() -> None:
                            rng.uniform(0, 40, 50)])
     diff = both.water_velocity(pos, 7.0) - waves.water_velocity(pos, 7.0)
     assert np.allclose(diff[:, :2], 0.3 / np.sqrt(2), atol=1e-12)
+    # the float32 kernel sum (auvlab.sim.sea.kernels) against the float64 numpy path
     assert np.allclose(both.water_velocity_fast(pos, 7.0), both.water_velocity(pos, 7.0),
-                       atol=1e-12, rtol=0)
+                       atol=3e-6, rtol=0)
 
 
 def test_bounds() -> None:

@@ -35,7 +35,8 @@ def test_kernel_equals_numpy_reference_in_ves(batch: int, integrator: str) -> No
     fast = step_in_sea(params, sea, st, uc, t0=12.5, n_sub=40)
     ref = step_in_sea_reference(params, sea, st, uc, t0=12.5, n_sub=40)
     for a, b in ((fast.eta, ref.eta), (fast.nu, ref.nu), (fast.u_actual, ref.u_actual)):
-        assert np.abs(a - b).max() < 1e-11  # measured ~7e-15 m after 2 s
+        # the kernel's water velocity is a float32 sum (~1e-6 m/s, auvlab.sim.sea.kernels)
+        assert np.abs(a - b).max() < 1e-6  # measured ~5e-8 after 2 s
     assert np.abs(fast.eta - st.eta).max() > 1.0  # it moved
 
 

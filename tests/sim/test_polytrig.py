@@ -39,3 +39,35 @@ def test_s_surface_is_paper_eq8() -> None:
         assert abs(s_surface(1.0, 0.0, x, 0.0) - math.tanh(x / 2)) < 4.5e-16
     assert s_surface(1.0, 0.0, -1e4, 0.0) == -1.0 and s_surface(1.0, 0.0, 1e4, 0.0) == 1.0
     assert math.isnan(s_surface(1.0, 1.0, math.nan, 0.0))
+
+
+def _f32_eval(fastmath):  # type: ignore[no-untyped-def]
+    from numba import njit
+
+    from auvlab.sim.polytrig import cos_from_half_f32, exp_pm_f32, half_angle_f32
+
+    @njit(fastmath=fastmath)
+    def run(x, u):  # type: ignore[no-untyped-def]
+        out = np.empty((3, x.shape[0]))
+        for i in range(x.shape[0]):
+            out[0, i] = cos_from_half_f32(half_angle_f32(0.5 * x[i]))
+            out[1, i], out[2, i] = exp_pm_f32(np.float32(u[i]))
+        return out
+
+    return run
+
+
+@pytest.mark.parametrize("fastmath", [False, True])  # True: the wave kernel's flags
+def test_float32_cos_and_exp_bounds(fastmath: bool) -> None:
+    from auvlab.sim.sea.kernels import _FM
+
+    rng = np.random.default_rng(2)
+    x = np.concatenate([rng.uniform(-3e3, 3e3, 20000), np.linspace(-2 * math.pi, 2 * math.pi,
+                                                                    20001)])
+    u = np.concatenate([rng.uniform(0.0, 80.0, 20000), np.linspace(0.0, 40.0, 20001)])
+    out = _f32_eval(_FM if fastmath else False)(x, u)
+    assert np.abs(out[0] - np.cos(x)).max() < 1e-6  # reduced in float64: no growth with |x|
+    u32 = u.astype(np.float32).astype(np.float64)
+    assert np.abs(out[1] / np.exp(-u32) - 1).max() < 5e-7
+    assert np.abs(out[2] / np.exp(u32) - 1).max() < 5e-7
+    assert np.isnan(_f32_eval(False)(np.array([math.nan]), np.array([math.nan]))).all()

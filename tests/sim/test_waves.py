@@ -145,6 +145,11 @@ def test_config_errors() -> None:
 
 
 # --- numba kernels equal the numpy path ---------------------------------------------------------
+# The kernels sum in float32 after a float64 phase reduction (auvlab.sim.sea.kernels): within
+# 1e-6 of the flow's largest speed (measured ~2e-7 of it), at any t.
+def _f32_tol(ref: np.ndarray) -> float:
+    return 1e-6 * max(1.0, float(np.abs(ref).max()))
+
 
 def _sheared_sea(seed: int, n_freq: int = 10, n_dir: int = 10):
     from auvlab.sim.sea.states import SeaConfig, build_sea
@@ -160,23 +165,22 @@ def test_numba_batch_equals_numpy(seed: int) -> None:
     rng = np.random.default_rng(seed + 10)
     pos = np.column_stack([rng.uniform(-50, 400, 2000), rng.uniform(-50, 400, 2000),
                            rng.uniform(-3.0, 60.0, 2000)])
-    for t in (0.0, 0.05, 17.3, 99.95):
+    # up to a 1000-s episode and beyond: phases reach ~2e3 rad and more (reduced in float64)
+    for t in (0.0, 0.05, 17.3, 99.95, 999.95, 5000.0):
         ref = sea.water_velocity(pos, t)
-        assert np.abs(sea.water_velocity_fast(pos, t) - ref).max() < 1e-12
-    # a 1000-s episode: phases reach ~2e3 rad, whose float64 rounding alone is ~2e-13 rad
-    ref = sea.water_velocity(pos, 999.95)
-    assert np.abs(sea.water_velocity_fast(pos, 999.95) - ref).max() < 1e-11
+        err = np.abs(sea.water_velocity_fast(pos, t) - ref).max()
+        assert 0.0 < err < _f32_tol(ref)  # > 0: the kernel is not the numpy path
 
 
 def test_numba_point_equals_numpy_and_odd_sizes() -> None:
-    from auvlab.sim.sea.kernels import water_velocity_point
+    from auvlab.sim.sea.kernels import water_velocity_point, wave_work
 
     for nf, nd in ((1, 1), (3, 7), (13, 5)):
         sea = _sheared_sea(3, nf, nd)
         p = np.array([[12.0, -7.0, 8.5]])
         ref = sea.water_velocity(p, 4.2)[0]
-        got = water_velocity_point(sea.packed, 12.0, -7.0, 8.5, 4.2)
-        assert np.abs(np.array(got) - ref).max() < 1e-12
+        got = water_velocity_point(sea.packed, 12.0, -7.0, 8.5, 4.2, wave_work(sea.packed))
+        assert np.abs(np.array(got) - ref).max() < _f32_tol(ref)
 
 
 def test_pack_layout() -> None:
@@ -185,12 +189,17 @@ def test_pack_layout() -> None:
     sea = _sheared_sea(0)
     w = sea.waves
     n = w.n
-    assert sea.packed.shape == (K.HEADER + K.N_ROWS * n,)
+    assert sea.packed.shape == (K.packed_size(n),) == (K.HEADER + 4 * n + 2 * n,)
     assert sea.packed[0] == n and sea.packed[1] == sea.h
-    row = sea.packed[K.HEADER + K.ROW_K * n: K.HEADER + (K.ROW_K + 1) * n]
-    assert np.array_equal(row, w.k)
+    assert sea.packed[7] == K.LAYOUT_VERSION
     row = sea.packed[K.HEADER + K.ROW_W * n: K.HEADER + (K.ROW_W + 1) * n]
-    assert np.array_equal(row, w.omega)
+    assert np.array_equal(row, w.omega / 2)  # halved rows: exact
+    f32 = sea.packed[K.HEADER + K.N_ROWS * n:].view(np.float32)
+    assert np.array_equal(f32[K.F32_K * n: (K.F32_K + 1) * n], w.k.astype(np.float32))
+    work = K.wave_work(sea.packed)
+    assert work.dtype == np.float32 and np.array_equal(work[n:], f32[: 4 * n])
+    odd = K.pack_sea(*(np.ones(3),) * 8, h=40.0)  # 3 components: 12 float32 values, 6 slots
+    assert odd.shape == (K.packed_size(3),) == (8 + 12 + 6,)
 
 
 def test_few_points_run_serially_with_the_same_bits() -> None:

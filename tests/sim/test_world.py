@@ -32,7 +32,8 @@ def test_queries_shapes_and_values() -> None:
                            rng.uniform(0, 40, 64)])
     v = w.water_velocity(pos, 3.0)
     assert v.shape == (64, 3)
-    assert np.abs(v - w.sea.water_velocity(pos, 3.0)).max() < 1e-12
+    assert np.array_equal(v, w.sea.water_velocity_fast(pos, 3.0))
+    assert np.abs(v - w.sea.water_velocity(pos, 3.0)).max() < 3e-6  # float32 kernel sum
     assert w.seabed_depth(pos[:, :2]).shape == (64,)
     assert np.allclose(w.altitude(pos), w.seabed_depth(pos[:, :2]) - pos[:, 2])
     assert w.seabed_gradient(pos[:, :2]).shape == (64, 2)

@@ -27,7 +27,7 @@ from numba import njit, prange
 
 from auvlab.control.base import N_REF
 from auvlab.errors import ConfigError
-from auvlab.sim.sea.kernels import water_velocity_point
+from auvlab.sim.sea.kernels import water_velocity_point, wave_work
 from auvlab.sim.sea.states import Sea
 from auvlab.sim.vehicle.kernels import substep
 from auvlab.sim.vehicle.params import Remus100Params
@@ -54,10 +54,11 @@ def _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, m
     vw = np.empty(3)
     vm = np.empty(3)
     uc = np.empty(3)
+    work = wave_work(sea)
     e, v, a, c = eta[b], nu[b], ua[b], cs[b]
     for k in range(n_sub):
         t = t0 + k * dt
-        vn, ve, vd = water_velocity_point(sea, e[0], e[1], e[2], t)
+        vn, ve, vd = water_velocity_point(sea, e[0], e[1], e[2], t, work)
         vw[0], vw[1], vw[2] = vn, ve, vd
         vm[0] = vn + noise[b, k, 0]
         vm[1] = ve + noise[b, k, 1]

@@ -56,7 +56,7 @@ from auvlab.control.base import (
 )
 from auvlab.control.ideal import ideal_substep
 from auvlab.envs.draws import poisson_row, standard_normal_row, valid_means
-from auvlab.sim.sea.kernels import water_velocity_point
+from auvlab.sim.sea.kernels import water_velocity_point, wave_work
 from auvlab.sim.vehicle.kernels import attitude_trig, substep_trig
 from auvlab.tasks.kernels import data_collection_step
 
@@ -101,9 +101,10 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
     # vehicle), where each needed its own six before
     c1, s1, c2, s2, c3, s3 = attitude_trig(e)
     idx, idy = _exact_inverse(grid[2]), _exact_inverse(grid[3])
+    work = wave_work(sea)
     for k in range(n_sub):
         t = t0 + k * dt
-        vn, ve, vd = water_velocity_point(sea, e[0], e[1], e[2], t)
+        vn, ve, vd = water_velocity_point(sea, e[0], e[1], e[2], t, work)
         vw[0], vw[1], vw[2] = vn, ve, vd
         vm[0] = vn + noise_b[k, 0]
         vm[1] = ve + noise_b[k, 1]
@@ -187,8 +188,10 @@ def ideal_env_substeps(cp, seas, n_auvs, eta, nu, ref, t0, dt, n_sub, log_eta, l
     for b in range(eta.shape[0]):
         env = b // n_auvs
         e, v = eta[b], nu[b]
+        work = wave_work(seas[env])
         for k in range(n_sub):
-            vn, ve, vd = water_velocity_point(seas[env], e[0], e[1], e[2], t0[env] + k * dt)
+            vn, ve, vd = water_velocity_point(seas[env], e[0], e[1], e[2], t0[env] + k * dt,
+                                              work)
             ideal_substep(cp, e, v, ref[b], dt)
             for i in range(6):
                 log_eta[b, k, i] = e[i]

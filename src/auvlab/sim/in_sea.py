@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike
 
-from auvlab.sim.sea.kernels import water_velocity_point
+from auvlab.sim.sea.kernels import water_velocity_point, wave_work
 from auvlab.sim.sea.states import Sea
 from auvlab.sim.vehicle.kernels import substep
 from auvlab.sim.vehicle.params import Remus100Params
@@ -39,8 +39,9 @@ def _vehicle(p, sea, eta, nu, ua, uc, t0, dt, n_sub, method, b):  # type: ignore
     """``n_sub`` sub-steps of vehicle ``b`` in the sea (the body of both batch kernels)."""
     e, v, a, c = eta[b], nu[b], ua[b], uc[b]
     vw = np.empty(3)
+    work = wave_work(sea)
     for k in range(n_sub):
-        vw[0], vw[1], vw[2] = water_velocity_point(sea, e[0], e[1], e[2], t0 + k * dt)
+        vw[0], vw[1], vw[2] = water_velocity_point(sea, e[0], e[1], e[2], t0 + k * dt, work)
         substep(p, e, v, a, c, vw, dt, method)
 
 

@@ -23,13 +23,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-__all__ = ["cos_poly", "sincos_poly", "exp_pm_poly"]
+__all__ = ["cos_poly", "sincos_poly", "exp_pm_poly", "half_angle_f32",
+           "cos_from_half_f32", "exp_pm_f32"]
 
 _INV_TWO_PI = 1.0 / (2.0 * math.pi)
+_INV_PI = 1.0 / math.pi
 _TWO_PI = 2.0 * math.pi
 _TWO_PI_LO = 2.4492935982947064e-16  # 2*pi - float(2*pi)
 _LOG2E = 1.4426950408889634
@@ -90,28 +91,28 @@ def sincos_poly(x: float) -> tuple[float, float]:
     return 2.0 * sn * _cos_small(s), 1.0 - 2.0 * sn * sn
 
 
-@intrinsic
-def _f64_from_bits(typingctx, b):  # type: ignore[no-untyped-def]
-    """The float64 whose IEEE-754 bits are the int64 ``b`` (an LLVM bitcast: free, vectorises)."""
-    if not isinstance(b, types.Integer):
-        return None
+def _bitcast(src: types.Type, dst: types.Type):  # type: ignore[no-untyped-def]
+    """An intrinsic reinterpreting the IEEE-754 bits of a ``src`` value as ``dst`` (an LLVM
+    bitcast: free, vectorises); integer arguments of another width are converted first."""
+    kind = types.Integer if isinstance(src, types.Integer) else types.Float
 
-    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
-        return builder.bitcast(args[0], ir.DoubleType())
+    @intrinsic
+    def cast(typingctx, x):  # type: ignore[no-untyped-def]
+        if not isinstance(x, kind):
+            return None
 
-    return types.float64(types.int64), codegen
+        def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
+            return builder.bitcast(args[0], context.get_value_type(dst))
+
+        return dst(src), codegen
+
+    return cast
 
 
-@intrinsic
-def _bits_from_f64(typingctx, x):  # type: ignore[no-untyped-def]
-    """The IEEE-754 bits of the float64 ``x`` as an int64 (an LLVM bitcast)."""
-    if not isinstance(x, types.Float):
-        return None
-
-    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
-        return builder.bitcast(args[0], ir.IntType(64))
-
-    return types.int64(types.float64), codegen
+_f64_from_bits = _bitcast(types.int64, types.float64)
+_bits_from_f64 = _bitcast(types.float64, types.int64)
+_f32_from_bits = _bitcast(types.int32, types.float32)
+_bits_from_f32 = _bitcast(types.float32, types.int32)
 
 
 @njit(cache=True, inline="always")
@@ -139,3 +140,68 @@ def exp_pm_poly(u: float) -> tuple[float, float]:
     ro = r * od
     return (_f64_from_bits((1023 - nb) << 52) * (ev - ro),
             _f64_from_bits((nb + 1023) << 52) * (ev + ro))
+
+
+# ---- float32 versions, for the wave component sum (auvlab.sim.sea.kernels) ----
+# Near-minimax (Chebyshev fits on 4,000 Chebyshev nodes, numpy's Chebyshev.fit, rounded to
+# float32): sin s / s on s^2 in [0, (pi/2)^2] of degree 4 (sin to degree 9), cosh r and
+# sinh r / r on r^2 in [0, (ln 2 / 2)^2] of degree 3 (e^r to degree 7). Each is below float32's
+# own rounding (~6e-8 relative); with float32's rounding of the evaluation the results are within
+# 1e-6 absolute (cos) and 5e-7 relative (exp) of libm's float64 values at the same float32
+# arguments (tests/sim/test_polytrig.py; measured 6.8e-7 and 4.4e-7).
+_F = np.float32
+_S1, _S3, _S5, _S7, _S9 = (_F(1.0), _F(-0.16666658222675323), _F(0.008333050645887852),
+                           _F(-0.00019809046352747828), _F(2.6051661734527443e-06))
+_E2, _E4, _E6 = _F(0.5), _F(0.041666217148303986), _F(0.001394858118146658)
+_O2, _O4, _O6 = _F(0.1666666716337204), _F(0.008333283476531506), _F(0.00019907571549993008)
+_ONE32, _TWO32, _HALF32 = _F(1.0), _F(2.0), _F(0.5)
+_LOG2E32 = _F(_LOG2E)
+_LN2_HI32, _LN2_LO32 = _F(0.693145751953125), _F(1.428606765330187e-06)  # n * hi exact, n < 2^16
+_MAGIC32 = _F(12582912.0)  # 1.5 * 2^23, as _MAGIC for float32
+_MAGIC32_BITS = np.int32(0x4B400000)
+_BIAS32, _MANT32 = np.int32(127), np.int32(23)
+
+
+@njit(cache=True, inline="always")
+def half_angle_f32(hx: float) -> float:
+    """s = hx - n pi in [-pi/2, pi/2] for a float64 half angle hx = x / 2 [rad], as float32.
+
+    The argument of :func:`cos_from_half_f32` (cos(2 s) = cos x): the reduction of a large
+    phase (a wave's omega t reaches ~2e3 rad in an episode) needs float64, the polynomial after
+    it does not. Taking the half angle (the wave kernel packs halved rows; halving is exact)
+    saves the multiplication; pi's float64 rounding, n * 1.2e-16 rad, is far below float32's.
+    """
+    n = np.floor(hx * _INV_PI + 0.5)
+    return np.float32(hx - n * math.pi)
+
+
+@njit(cache=True, inline="always")
+def cos_from_half_f32(s: float) -> float:
+    """cos(2 s) [-] in float32 for a float32 half angle s [rad], |s| <= pi/2.
+
+    s comes from :func:`half_angle_f32` (the float64 reduction of :func:`cos_poly`), so only
+    this polynomial runs in float32; absolute error < 1e-6.
+    """
+    w = s * s
+    w2 = w * w
+    sn = s * ((_S1 + _S3 * w) + w2 * ((_S5 + _S7 * w) + w2 * _S9))
+    return _ONE32 - _TWO32 * sn * sn
+
+
+@njit(cache=True, inline="always")
+def exp_pm_f32(u: float) -> tuple[float, float]:
+    """(exp(-u), exp(u)) in float32 for a float32 u in [0, 80] (outside it: garbage).
+
+    :func:`exp_pm_poly`'s method in float32: ``u = n ln 2 + r`` (Cody-Waite, ln 2 in two
+    parts), e^r = E(r^2) + r O(r^2), 2^n and 2^-n built in the exponent bits. Relative error
+    < 5e-7.
+    """
+    nf = np.floor(u * _LOG2E32 + _HALF32)
+    nb = _bits_from_f32(nf + _MAGIC32) - _MAGIC32_BITS
+    r = (u - nf * _LN2_HI32) - nf * _LN2_LO32
+    w = r * r
+    w2 = w * w
+    ev = (_ONE32 + _E2 * w) + w2 * (_E4 + _E6 * w)
+    ro = r * ((_ONE32 + _O2 * w) + w2 * (_O4 + _O6 * w))
+    return (_f32_from_bits((_BIAS32 - nb) << _MANT32) * (ev - ro),
+            _f32_from_bits((nb + _BIAS32) << _MANT32) * (ev + ro))

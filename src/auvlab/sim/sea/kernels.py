@@ -1,14 +1,22 @@
 """Numba kernels for the water velocity (waves + steady current) at points.
 
 Other modules call :func:`water_velocity_point` inside their own fused ``@njit`` kernels (one
-vehicle sub-step), so it takes only scalars and one packed float64 array, allocates nothing and
-is cached. :func:`water_velocity_batch` is the same sum over a batch of points (``prange``
-from ``SERIAL_BELOW`` points on).
-Both equal the numpy path :meth:`auvlab.sim.sea.waves.WaveField.velocity` plus
-:meth:`auvlab.sim.sea.currents.SteadyCurrent.velocity` to 1e-12 m/s for t <= 100 s and to
-1e-11 m/s at t = 1000 s (phases of ~2e3 rad carry ~2e-13 rad of float64 rounding in any path).
-Measured on this 2-core machine: ~0.28 us per point query for the ES sea (100 components), i.e.
-~3.6M queries/s on one thread, and ~5M/s for a batch of 1024 on 2 threads (numpy: 0.3M/s).
+vehicle sub-step), so it takes only scalars, the packed float64 ``sea`` array and a float32
+work array (:func:`wave_work`, allocated once per vehicle by the caller), allocates nothing
+and is cached. :func:`water_velocity_batch` is the same sum over a batch of points
+(``prange`` from ``SERIAL_BELOW`` points on).
+
+**Precision.** The phases are formed and reduced to [-pi, pi] in float64 (a component's
+omega t reaches ~2e3 rad in an episode); the depth factor, the cosine and the component sum
+run in float32, which AVX2 evaluates eight lanes at a time instead of four (the vehicle
+sub-step with waves at batch 1024: 1.35x, ``auvlab bench ab --workload in-sea --threads 2``
+against the float64 sum, 2026-12-18). The result is within 1e-6 of the flow's largest speed
+of the float64 numpy path :meth:`auvlab.sim.sea.waves.WaveField.velocity` plus
+:meth:`auvlab.sim.sea.currents.SteadyCurrent.velocity`, at any t (measured 6e-7 m/s in ES,
+1.2e-6 m/s in VES at up to 6 m/s; tests/sim/test_waves.py): a millionth of the flow, far
+below what linear wave theory or an ADCP resolves. Measured on this 2-core machine
+(``auvlab bench sim``, ``water_velocity``): ~0.14 us per point query for the ES sea (100
+components) on one thread, ~13M queries/s for a batch of 1024 on two.
 
 Packed layout (``sea``, 1-D float64, built by :func:`pack_sea`; ``n`` wave components)::
 
@@ -20,22 +28,26 @@ Packed layout (``sea``, 1-D float64, built by :func:`pack_sea`; ``n`` wave compo
     sea[5]  dce        east current change from surface to depth h [m/s]
     sea[6]  1/h        [1/m]
     sea[7]  LAYOUT_VERSION
-    then 8 rows of n values each, row r at ``HEADER + r*n``:
-    ROW_KX  k cos(theta)                       [rad/m]
-    ROW_KY  k sin(theta)                       [rad/m]
-    ROW_W   omega                              [rad/s]
-    ROW_PH  phase phi                          [rad]
-    ROW_AN  a omega cos(theta) / (1 - e^{-2kh}) [m/s]
-    ROW_AE  a omega sin(theta) / (1 - e^{-2kh}) [m/s]
-    ROW_Q   e^{-2kh}                           [-]
-    ROW_K   k                                  [rad/m]
+    then N_ROWS float64 rows of n values each, row r at ``HEADER + r*n``, each half the
+    phase's term (halving is exact; the kernel reduces the half phase, see half_angle_f32):
+    ROW_KX  k cos(theta) / 2                   [rad/m]
+    ROW_KY  k sin(theta) / 2                   [rad/m]
+    ROW_W   omega / 2                          [rad/s]
+    ROW_PH  phase phi / 2                      [rad]
+    then, from ``HEADER + N_ROWS*n``, N_ROWS_F32 float32 rows of n values each, packed two to
+    a float64 slot (read through a float32 view), row r at float32 offset ``r*n``:
+    F32_K   k                                  [rad/m]
+    F32_Q   e^{-2kh}                           [-]
+    F32_AN  a omega cos(theta) / (1 - e^{-2kh}) [m/s]
+    F32_AE  a omega sin(theta) / (1 - e^{-2kh}) [m/s]
 
 The depth factor of paper Eq. (5) is rewritten without overflow as
 ``cosh(k(h-z))/sinh(kh) = (e^{-kz} + e^{-2kh} e^{kz}) / (1 - e^{-2kh})`` (z positive down,
-clamped to [0, h]); ``exp_pm_poly`` gives e^{-kz} and e^{kz} from one polynomial, with no
-division. The component loop is written so that LLVM vectorises it (AVX2/AVX-512): cos and exp
-are branch-free polynomials (``cos_poly``, ``exp_pm_poly``) accurate to a few ulp after range
-reduction, because libm calls block vectorisation (:mod:`auvlab.sim.polytrig`).
+clamped to [0, h]); ``exp_pm_f32`` gives e^{-kz} and e^{kz} from one polynomial, with no
+division. The component loops are written so that LLVM vectorises them: cos and exp are
+branch-free polynomials (:mod:`auvlab.sim.polytrig`), because libm calls block vectorisation,
+and the float64 part (phases, reduction) is a loop of its own that writes its float32 results
+to the work array, because a loop mixing float64 and float32 is vectorised four lanes wide.
 """
 
 from __future__ import annotations
@@ -43,7 +55,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from auvlab.sim.polytrig import cos_poly, exp_pm_poly
+from auvlab.sim.polytrig import cos_from_half_f32, exp_pm_f32, half_angle_f32
 from auvlab.sim.vehicle.remus100 import SERIAL_BELOW
 
 __all__ = [
@@ -53,32 +65,37 @@ __all__ = [
     "ROW_KY",
     "ROW_W",
     "ROW_PH",
-    "ROW_AN",
-    "ROW_AE",
-    "ROW_Q",
-    "ROW_K",
+    "N_ROWS_F32",
+    "F32_K",
+    "F32_Q",
+    "F32_AN",
+    "F32_AE",
     "LAYOUT_VERSION",
     "pack_sea",
+    "packed_size",
+    "wave_work",
     "water_velocity_point",
     "water_velocity_batch",
     "water_velocity_batch_into",
 ]
 
 HEADER = 8
-N_ROWS = 8
-ROW_KX, ROW_KY, ROW_W, ROW_PH, ROW_AN, ROW_AE, ROW_Q, ROW_K = range(N_ROWS)
-LAYOUT_VERSION = 1.0
+N_ROWS = 4
+ROW_KX, ROW_KY, ROW_W, ROW_PH = range(N_ROWS)
+N_ROWS_F32 = 4
+F32_K, F32_Q, F32_AN, F32_AE = range(N_ROWS_F32)
+LAYOUT_VERSION = 2.0
 
 # Fast-math flags that allow the component sum to be reordered (vectorised) and FMAs formed;
 # no 'nnan'/'ninf', so NaN and inf still propagate honestly. The polynomials of
 # :mod:`auvlab.sim.polytrig` are inlined at numba-IR level, so these flags apply to them here
-# (under 'reassoc' LLVM may fold cos_poly's low-order 2 pi correction, ~ulp(phase) either way,
-# and exp_pm_poly's two-part ln 2, ~2e-15 relative on the clamped [0, _U_MAX]).
+# (under 'reassoc' LLVM may fold the reduction's low-order 2 pi correction, ~ulp(phase) either
+# way, and exp_pm_f32's two-part ln 2 into one fused multiply-add, ~1e-7 relative).
 _FM = {"reassoc", "contract", "nsz", "arcp"}
 
-# exp(-u) is evaluated on u clamped to [0, _U_MAX]. Beyond _U_MAX the depth factor is below
+# exp(-u) is evaluated on u clamped to [0, _U_MAX32]. Beyond it the depth factor is below
 # 2e-17 of its surface value, so clamping changes nothing measurable.
-_U_MAX = 40.0
+_U_MAX32 = np.float32(40.0)
 
 
 def pack_sea(
@@ -108,11 +125,11 @@ def pack_sea(
         current_bottom: steady current (north, east) at depth h [m/s]; None = uniform.
 
     Returns:
-        (HEADER + N_ROWS * n,) float64 array in the layout of this module's docstring.
+        (:func:`packed_size` (n),) float64 array in the layout of this module's docstring.
     """
     n = int(np.asarray(k).shape[0])
     cb = current_surface if current_bottom is None else current_bottom
-    sea = np.zeros(HEADER + N_ROWS * n, dtype=np.float64)
+    sea = np.zeros(packed_size(n), dtype=np.float64)
     sea[0] = n
     sea[1] = h
     sea[2], sea[3] = current_surface
@@ -124,15 +141,36 @@ def pack_sea(
     q = np.exp(-2.0 * k * h)
     inv = 1.0 / (1.0 - q)
     aw = np.asarray(amp, dtype=np.float64) * np.asarray(omega, dtype=np.float64)
-    rows = (kx, ky, omega, phase, aw * cos_theta * inv, aw * sin_theta * inv, q, k)
-    for r, vals in enumerate(rows):
-        sea[HEADER + r * n : HEADER + (r + 1) * n] = vals
+    for r, vals in enumerate((kx, ky, omega, phase)):
+        sea[HEADER + r * n : HEADER + (r + 1) * n] = 0.5 * np.asarray(vals, dtype=np.float64)
+    f32 = sea[HEADER + N_ROWS * n :].view(np.float32)
+    for r, vals in enumerate((k, q, aw * cos_theta * inv, aw * sin_theta * inv)):
+        f32[r * n : (r + 1) * n] = vals
     return sea
+
+
+def packed_size(n: int) -> int:
+    """Length of the packed array for ``n`` wave components (float64 slots)."""
+    return HEADER + N_ROWS * n + (N_ROWS_F32 * n + 1) // 2  # (+1: round up for odd n)
+
+
+@njit(cache=True)
+def wave_work(sea: np.ndarray) -> np.ndarray:
+    """The float32 work array :func:`water_velocity_point` needs for ``sea``.
+
+    ``(1 + N_ROWS_F32) * n`` values: n of scratch, then a copy of the sea's float32 rows, so
+    that the query reads them without a float32 view of ``sea`` (a view costs reference counts
+    and a check, ~10% of a query). Make one per thread and ``sea``, once per kernel call.
+    """
+    n = int(sea[0])
+    work = np.empty((1 + N_ROWS_F32) * n, dtype=np.float32)
+    work[n:] = sea[HEADER + N_ROWS * n :].view(np.float32)[: N_ROWS_F32 * n]
+    return work
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy")
 def water_velocity_point(
-    sea: np.ndarray, x: float, y: float, z: float, t: float
+    sea: np.ndarray, x: float, y: float, z: float, t: float, work: np.ndarray
 ) -> tuple[float, float, float]:
     """Water velocity (waves, paper Eq. (5), plus steady current) at one point.
 
@@ -140,6 +178,8 @@ def water_velocity_point(
         sea: packed array from :func:`pack_sea`.
         x, y, z: NED position [m] (z positive down; clamped to [0, h] for the flow).
         t: time [s].
+        work: ``wave_work(sea)`` for this ``sea`` (its scratch part is overwritten; one per
+            thread).
 
     Returns:
         (vn, ve, vd) NED water velocity [m/s]; vd is 0 (no vertical flow, as in the paper).
@@ -147,43 +187,55 @@ def water_velocity_point(
     n = int(sea[0])
     h = sea[1]
     zc = min(max(z, 0.0), h)
-    # Row views (no copies): contiguous, non-negative indexing lets LLVM vectorise the loop.
+    # Row views (no copies): contiguous, non-negative indexing lets LLVM vectorise the loops.
     kx = sea[HEADER + ROW_KX * n : HEADER + (ROW_KX + 1) * n]
     ky = sea[HEADER + ROW_KY * n : HEADER + (ROW_KY + 1) * n]
     w = sea[HEADER + ROW_W * n : HEADER + (ROW_W + 1) * n]
     phi = sea[HEADER + ROW_PH * n : HEADER + (ROW_PH + 1) * n]
-    an = sea[HEADER + ROW_AN * n : HEADER + (ROW_AN + 1) * n]
-    ae = sea[HEADER + ROW_AE * n : HEADER + (ROW_AE + 1) * n]
-    q = sea[HEADER + ROW_Q * n : HEADER + (ROW_Q + 1) * n]
-    k = sea[HEADER + ROW_K * n : HEADER + (ROW_K + 1) * n]
-    vn = 0.0
-    ve = 0.0
-    for j in range(n):
-        e_dn, e_up = exp_pm_poly(min(k[j] * zc, _U_MAX))
-        fc = (e_dn + q[j] * e_up) * cos_poly(kx[j] * x + ky[j] * y - w[j] * t + phi[j])
+    s = work[:n]
+    k = work[(1 + F32_K) * n : (2 + F32_K) * n]
+    q = work[(1 + F32_Q) * n : (2 + F32_Q) * n]
+    an = work[(1 + F32_AN) * n : (2 + F32_AN) * n]
+    ae = work[(1 + F32_AE) * n : (2 + F32_AE) * n]
+    for j in range(n):  # float64: the (half) phase and its reduction
+        s[j] = half_angle_f32(kx[j] * x + ky[j] * y - w[j] * t + phi[j])
+    z32 = np.float32(zc)
+    vn = np.float32(0.0)
+    ve = np.float32(0.0)
+    for j in range(n):  # float32: depth factor, cosine, sum
+        e_dn, e_up = exp_pm_f32(min(k[j] * z32, _U_MAX32))
+        fc = (e_dn + q[j] * e_up) * cos_from_half_f32(s[j])
         vn += an[j] * fc
         ve += ae[j] * fc
     frac = zc * sea[6]
-    return vn + sea[2] + sea[4] * frac, ve + sea[3] + sea[5] * frac, 0.0
+    return np.float64(vn) + sea[2] + sea[4] * frac, np.float64(ve) + sea[3] + sea[5] * frac, 0.0
+
+
+# points per parallel task: one work array each, allocated once per task, not per point
+_BLOCK = 64
 
 
 @njit(cache=True, inline="always")
-def _point_into(sea: np.ndarray, pos: np.ndarray, t: float, out: np.ndarray, b: int) -> None:
-    vn, ve, vd = water_velocity_point(sea, pos[b, 0], pos[b, 1], pos[b, 2], t)
-    out[b, 0] = vn
-    out[b, 1] = ve
-    out[b, 2] = vd
+def _points_into(sea: np.ndarray, pos: np.ndarray, t: float, out: np.ndarray, lo: int,
+                 hi: int) -> None:
+    work = wave_work(sea)
+    for b in range(lo, hi):
+        vn, ve, vd = water_velocity_point(sea, pos[b, 0], pos[b, 1], pos[b, 2], t, work)
+        out[b, 0] = vn
+        out[b, 1] = ve
+        out[b, 2] = vd
 
 
 @njit(cache=True, parallel=True)
 def _batch_into_parallel(sea: np.ndarray, pos: np.ndarray, t: float, out: np.ndarray) -> None:
-    for b in prange(pos.shape[0]):
-        _point_into(sea, pos, t, out, b)
+    nb = pos.shape[0]
+    for blk in prange((nb + _BLOCK - 1) // _BLOCK):
+        _points_into(sea, pos, t, out, blk * _BLOCK, min((blk + 1) * _BLOCK, nb))
 
 
 @njit(cache=True)
 def water_velocity_batch_into(sea: np.ndarray, pos: np.ndarray, t: float, out: np.ndarray) -> None:
-    """Water velocity at a batch of points, written into ``out`` (no allocation).
+    """Water velocity at a batch of points, written into ``out``.
 
     On numba's threads from ``SERIAL_BELOW`` points on; fewer (an environment's AUVs at a reset)
     run on one thread, as the vehicle kernels do: a parallel launch costs more than their sum,
@@ -198,8 +250,7 @@ def water_velocity_batch_into(sea: np.ndarray, pos: np.ndarray, t: float, out: n
     if pos.shape[0] >= SERIAL_BELOW:
         _batch_into_parallel(sea, pos, t, out)
         return
-    for b in range(pos.shape[0]):
-        _point_into(sea, pos, t, out, b)
+    _points_into(sea, pos, t, out, 0, pos.shape[0])
 
 
 @njit(cache=True)
