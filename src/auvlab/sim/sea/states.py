@@ -133,7 +133,11 @@ class Sea:
         return v
 
     def water_velocity_fast(self, pos: Array, t: float) -> Array:
-        """Same as :meth:`water_velocity` through the numba kernel (equal to ~1e-12 m/s)."""
+        """Same as :meth:`water_velocity` through the numba kernel.
+
+        Its component sum is float32: within 1e-6 of the flow's largest speed
+        (:mod:`auvlab.sim.sea.kernels`).
+        """
         return water_velocity_batch(self.packed, np.ascontiguousarray(pos, dtype=np.float64), t)
 
     def elevation(self, xy: Array, t: float) -> Array:
