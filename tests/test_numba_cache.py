@@ -58,3 +58,32 @@ def test_cached_dispatchers_wrap_distinct_functions() -> None:
     shared = {f"{f.__module__}.{f.__qualname__}": sorted(names)
               for f, names in found.values() if len(names) > 1}
     assert not shared, f"cached dispatchers sharing one function: {shared}"
+
+
+_BATCH_QUERY = """
+import numpy as np
+from auvlab.sim.sea.kernels import pack_sea, water_velocity_batch, water_velocity_batch_into
+sea = pack_sea(*(np.ones(3),) * 8, h=40.0)
+pos = np.zeros((100, 3))
+out = np.empty((100, 3))
+if {into}:
+    water_velocity_batch_into(sea, pos, 1.0, out)
+else:
+    out = water_velocity_batch(sea, pos, 1.0)
+assert np.allclose(out[:, :2], 3.0), out[0]
+"""
+
+
+def test_batch_water_velocity_loads_from_a_warm_cache(tmp_path: Any) -> None:
+    """A cached njit ``water_velocity_batch`` over the cached ``water_velocity_batch_into`` and
+    its cached parallel kernel segfaulted in the third fresh process sharing a cache (loaded
+    from it after being compiled into it); it is plain Python now."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    for into in (True, False, False):
+        res = subprocess.run([sys.executable, "-c", _BATCH_QUERY.format(into=into)], env=env,
+                             capture_output=True, text=True, timeout=300)
+        assert res.returncode == 0, (into, res.returncode, res.stderr[-500:])

@@ -102,11 +102,11 @@ def test_numba_closed_loop_equals_numpy(name: str) -> None:
     s2, l2 = run_closed_loop_reference(b, PARAMS, sea, st, ref, 5.0, 40, noise=noise)
     assert l1 is not None
     # the kernels' water velocity is a float32 sum, ~1e-6 m/s off the reference's float64 one
-    # (auvlab.sim.sea.kernels); over these 2 s that moves the commands by ~4e-8 rad
-    np.testing.assert_allclose(l1.u_command, l2.u_command, atol=1e-6)
-    np.testing.assert_allclose(s1.eta, s2.eta, atol=1e-6)
-    np.testing.assert_allclose(s1.nu, s2.nu, atol=1e-6)
-    np.testing.assert_allclose(a.state.data, b.state.data, atol=1e-6)
+    # (auvlab.sim.sea.kernels); over these 2 s that moves commands and states by <= 5.3e-8
+    np.testing.assert_allclose(l1.u_command, l2.u_command, atol=5e-7)
+    np.testing.assert_allclose(s1.eta, s2.eta, atol=5e-7)
+    np.testing.assert_allclose(s1.nu, s2.nu, atol=5e-7)
+    np.testing.assert_allclose(a.state.data, b.state.data, atol=5e-7)
 
 
 def test_batch_call_matches_law_and_reset() -> None:

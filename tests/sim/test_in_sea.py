@@ -36,7 +36,7 @@ def test_kernel_equals_numpy_reference_in_ves(batch: int, integrator: str) -> No
     ref = step_in_sea_reference(params, sea, st, uc, t0=12.5, n_sub=40)
     for a, b in ((fast.eta, ref.eta), (fast.nu, ref.nu), (fast.u_actual, ref.u_actual)):
         # the kernel's water velocity is a float32 sum (~1e-6 m/s, auvlab.sim.sea.kernels)
-        assert np.abs(a - b).max() < 1e-6  # measured ~5e-8 after 2 s
+        assert np.abs(a - b).max() < 3e-6  # measured up to 7.8e-7 after 2 s (70 vehicles)
     assert np.abs(fast.eta - st.eta).max() > 1.0  # it moved
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -170,6 +172,29 @@ def test_numba_batch_equals_numpy(seed: int) -> None:
         ref = sea.water_velocity(pos, t)
         err = np.abs(sea.water_velocity_fast(pos, t) - ref).max()
         assert 0.0 < err < _f32_tol(ref)  # > 0: the kernel is not the numpy path
+
+
+def test_numba_batch_equals_numpy_in_ves() -> None:
+    """VES (every velocity 2x ES, up to ~6 m/s): the same relative bound."""
+    from auvlab.sim.sea.states import build_sea, sea_preset
+
+    sea = build_sea(sea_preset("ves"), 45.0, np.random.default_rng(0))
+    rng = np.random.default_rng(5)
+    pos = np.column_stack([rng.uniform(-300, 300, 4000), rng.uniform(-300, 300, 4000),
+                           rng.uniform(-5.0, 60.0, 4000)])
+    for t in (0.0, 999.95):
+        ref = sea.water_velocity(pos, t)
+        assert np.abs(sea.water_velocity_fast(pos, t) - ref).max() < _f32_tol(ref)
+
+
+def test_numba_point_propagates_nan() -> None:
+    from auvlab.sim.sea.kernels import water_velocity_point, wave_work
+
+    sea = _sheared_sea(0)
+    work = wave_work(sea.packed)
+    for x, z, t in ((math.nan, 5.0, 1.0), (1.0, math.nan, 1.0), (1.0, 5.0, math.nan)):
+        vn, ve, _ = water_velocity_point(sea.packed, x, 2.0, z, t, work)
+        assert math.isnan(vn) and math.isnan(ve)
 
 
 def test_numba_point_equals_numpy_and_odd_sizes() -> None:

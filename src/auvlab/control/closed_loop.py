@@ -14,7 +14,7 @@ keep in sync and would compile every law into every call.)
 :func:`run_closed_loop_reference` is the same loop in plain Python over the numpy vehicle
 (:func:`auvlab.sim.vehicle.remus100.step_numpy`) and numpy sea (:meth:`Sea.water_velocity`); the
 law runs interpreted (``law.py_func``), so the two paths share only the law's source. A test holds
-them equal.
+them within 5e-7 (the kernels' wave sum is float32, :mod:`auvlab.sim.sea.kernels`).
 """
 
 from __future__ import annotations

@@ -9,7 +9,8 @@ one compiled call over the batch. This is "the full vehicle sub-step with waves"
 loop (:mod:`auvlab.control.closed_loop`) adds the ADCP and the control law to the same loop.
 
 :func:`step_in_sea_reference` is the same loop over the numpy vehicle and the numpy sea; a test
-holds the two equal.
+holds the two within 3e-6 after 2 s in VES (the kernel's wave sum is float32,
+:mod:`auvlab.sim.sea.kernels`).
 """
 
 from __future__ import annotations

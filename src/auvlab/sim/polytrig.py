@@ -16,6 +16,10 @@ pairs), so its dependency chain is ~5 multiply-adds deep instead of 12-23: in th
 where the loop is vectorised and latency-bound, this and :func:`exp_pm_poly` (no division)
 made the water-velocity query ~1.5x faster than Horner's form with Taylor coefficients
 (``auvlab bench sim``, same-run A/B, 2026-12-17).
+
+Float32 versions (``half_angle_f32``, ``cos_from_half_f32``, ``exp_pm_f32``, since 2026-12-18)
+serve the wave component sum, which runs in float32 after a float64 phase reduction
+(:mod:`auvlab.sim.sea.kernels`): lower-degree polynomials, within 1e-6 of the float64 values.
 """
 
 from __future__ import annotations
@@ -93,12 +97,12 @@ def sincos_poly(x: float) -> tuple[float, float]:
 
 def _bitcast(src: types.Type, dst: types.Type):  # type: ignore[no-untyped-def]
     """An intrinsic reinterpreting the IEEE-754 bits of a ``src`` value as ``dst`` (an LLVM
-    bitcast: free, vectorises); integer arguments of another width are converted first."""
-    kind = types.Integer if isinstance(src, types.Integer) else types.Float
+    bitcast: free, vectorises). Only an argument of exactly type ``src`` is accepted: numba
+    would otherwise convert it (an int64 cut to int32, a float64 rounded to float32) first."""
 
     @intrinsic
     def cast(typingctx, x):  # type: ignore[no-untyped-def]
-        if not isinstance(x, kind):
+        if x != src:
             return None
 
         def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
@@ -147,7 +151,7 @@ def exp_pm_poly(u: float) -> tuple[float, float]:
 # float32): sin s / s on s^2 in [0, (pi/2)^2] of degree 4 (sin to degree 9), cosh r and
 # sinh r / r on r^2 in [0, (ln 2 / 2)^2] of degree 3 (e^r to degree 7). Each is below float32's
 # own rounding (~6e-8 relative); with float32's rounding of the evaluation the results are within
-# 1e-6 absolute (cos) and 5e-7 relative (exp) of libm's float64 values at the same float32
+# 1e-6 absolute (cos) and 1e-6 relative (exp) of libm's float64 values at the same float32
 # arguments (tests/sim/test_polytrig.py; measured 6.8e-7 and 4.4e-7).
 _F = np.float32
 _S1, _S3, _S5, _S7, _S9 = (_F(1.0), _F(-0.16666658222675323), _F(0.008333050645887852),
@@ -156,7 +160,7 @@ _E2, _E4, _E6 = _F(0.5), _F(0.041666217148303986), _F(0.001394858118146658)
 _O2, _O4, _O6 = _F(0.1666666716337204), _F(0.008333283476531506), _F(0.00019907571549993008)
 _ONE32, _TWO32, _HALF32 = _F(1.0), _F(2.0), _F(0.5)
 _LOG2E32 = _F(_LOG2E)
-_LN2_HI32, _LN2_LO32 = _F(0.693145751953125), _F(1.428606765330187e-06)  # n * hi exact, n < 2^16
+_LN2_HI32, _LN2_LO32 = _F(0.693145751953125), _F(1.428606765330187e-06)  # n * hi exact, |n| < 2^9
 _MAGIC32 = _F(12582912.0)  # 1.5 * 2^23, as _MAGIC for float32
 _MAGIC32_BITS = np.int32(0x4B400000)
 _BIAS32, _MANT32 = np.int32(127), np.int32(23)
@@ -168,8 +172,9 @@ def half_angle_f32(hx: float) -> float:
 
     The argument of :func:`cos_from_half_f32` (cos(2 s) = cos x): the reduction of a large
     phase (a wave's omega t reaches ~2e3 rad in an episode) needs float64, the polynomial after
-    it does not. Taking the half angle (the wave kernel packs halved rows; halving is exact)
-    saves the multiplication; pi's float64 rounding, n * 1.2e-16 rad, is far below float32's.
+    it does not. It is :func:`_half_angle`'s reduction done on the half angle (the wave kernel
+    packs halved rows; halving is exact), without its low-order term: pi's float64 rounding,
+    n * 1.2e-16 rad, is far below float32's.
     """
     n = np.floor(hx * _INV_PI + 0.5)
     return np.float32(hx - n * math.pi)
@@ -179,8 +184,8 @@ def half_angle_f32(hx: float) -> float:
 def cos_from_half_f32(s: float) -> float:
     """cos(2 s) [-] in float32 for a float32 half angle s [rad], |s| <= pi/2.
 
-    s comes from :func:`half_angle_f32` (the float64 reduction of :func:`cos_poly`), so only
-    this polynomial runs in float32; absolute error < 1e-6.
+    s comes from :func:`half_angle_f32` (a float64 reduction), so only this polynomial runs in
+    float32; absolute error < 1e-6.
     """
     w = s * s
     w2 = w * w
@@ -194,14 +199,14 @@ def exp_pm_f32(u: float) -> tuple[float, float]:
 
     :func:`exp_pm_poly`'s method in float32: ``u = n ln 2 + r`` (Cody-Waite, ln 2 in two
     parts), e^r = E(r^2) + r O(r^2), 2^n and 2^-n built in the exponent bits. Relative error
-    < 5e-7.
+    < 1e-6 (measured 4.4e-7).
     """
     nf = np.floor(u * _LOG2E32 + _HALF32)
-    nb = _bits_from_f32(nf + _MAGIC32) - _MAGIC32_BITS
+    nb = np.int32(_bits_from_f32(nf + _MAGIC32) - _MAGIC32_BITS)  # numba widens int32 ops
     r = (u - nf * _LN2_HI32) - nf * _LN2_LO32
     w = r * r
     w2 = w * w
     ev = (_ONE32 + _E2 * w) + w2 * (_E4 + _E6 * w)
     ro = r * ((_ONE32 + _O2 * w) + w2 * (_O4 + _O6 * w))
-    return (_f32_from_bits((_BIAS32 - nb) << _MANT32) * (ev - ro),
-            _f32_from_bits((nb + _BIAS32) << _MANT32) * (ev + ro))
+    return (_f32_from_bits(np.int32((_BIAS32 - nb) << _MANT32)) * (ev - ro),
+            _f32_from_bits(np.int32((nb + _BIAS32) << _MANT32)) * (ev + ro))

@@ -151,7 +151,7 @@ def pack_sea(
 
 def packed_size(n: int) -> int:
     """Length of the packed array for ``n`` wave components (float64 slots)."""
-    return HEADER + N_ROWS * n + (N_ROWS_F32 * n + 1) // 2  # (+1: round up for odd n)
+    return HEADER + N_ROWS * n + (N_ROWS_F32 * n + 1) // 2  # float32 pairs, rounded up
 
 
 @njit(cache=True)
@@ -212,7 +212,8 @@ def water_velocity_point(
 
 
 # points per parallel task: one work array each, allocated once per task, not per point
-_BLOCK = 64
+# (below SERIAL_BELOW, 64, the batch runs on one thread; 64 points make four tasks)
+_BLOCK = 16
 
 
 @njit(cache=True, inline="always")
@@ -253,7 +254,10 @@ def water_velocity_batch_into(sea: np.ndarray, pos: np.ndarray, t: float, out: n
     _points_into(sea, pos, t, out, 0, pos.shape[0])
 
 
-@njit(cache=True)
+# Plain Python, not a cached njit: numba's disk cache segfaulted (a call through a null
+# pointer) when a cached njit function calling the cached water_velocity_batch_into, which
+# calls the cached parallel kernel, was loaded from the cache in a later process
+# (tests/test_numba_cache.py replays it).
 def water_velocity_batch(sea: np.ndarray, pos: np.ndarray, t: float) -> np.ndarray:
     """Water velocity at a batch of points (:func:`water_velocity_batch_into`, allocated).
 
