@@ -13,7 +13,8 @@ sub-step with waves at batch 1024: 1.35x, ``auvlab bench ab --workload in-sea --
 against the float64 sum, 2026-12-18). The result is within 1e-6 of the flow's largest speed
 of the float64 numpy path :meth:`auvlab.sim.sea.waves.WaveField.velocity` plus
 :meth:`auvlab.sim.sea.currents.SteadyCurrent.velocity`, at any t (measured 6e-7 m/s in ES,
-1.2e-6 m/s in VES at up to 6 m/s; tests/sim/test_waves.py): a millionth of the flow, far
+1.2e-6 m/s in VES at up to 6 m/s, 7.5e-7 of the largest speed with the most components the
+config allows, 200 x 72; tests/sim/test_waves.py): a millionth of the flow, far
 below what linear wave theory or an ADCP resolves. Measured on this 2-core machine
 (``auvlab bench sim``, ``water_velocity``): ~0.14 us per point query for the ES sea (100
 components) on one thread, ~13M queries/s for a batch of 1024 on two.
