@@ -251,6 +251,21 @@ def _water_velocity(s: BenchSettings) -> list[dict[str, Any]]:
     return out
 
 
+_IN_SEA_SUB = 20  # sub-steps per call of the vehicle_in_sea case
+
+
+def _in_sea_call(batch: int) -> Callable[[], object]:
+    """One call of the ``vehicle_in_sea`` case: ``step_in_sea`` of ``batch`` vehicles, ES sea,
+    held commands, ``_IN_SEA_SUB`` sub-steps (``auvlab bench ab --workload in-sea`` times it too).
+    """
+    from auvlab.sim.in_sea import step_in_sea
+    from auvlab.sim.vehicle.remus100 import Remus100Params
+
+    params, sea = Remus100Params(), _es_sea()
+    state, uc, _ = _dynamics_inputs(batch)
+    return lambda: step_in_sea(params, sea, state, uc, 0.0, _IN_SEA_SUB)
+
+
 @sim_case("vehicle_in_sea")
 def _vehicle_in_sea(s: BenchSettings) -> list[dict[str, Any]]:
     """The full vehicle sub-step with waves: sea -> vehicle, commands held, no controller.
@@ -259,19 +274,15 @@ def _vehicle_in_sea(s: BenchSettings) -> list[dict[str, Any]]:
     vehicle and sub-step. Next to the ``dynamics`` case (still water, same kernel otherwise) the
     difference is the wave sum; the ``closed_loop`` case adds the ADCP and the control law.
     """
-    from auvlab.sim.in_sea import step_in_sea
     from auvlab.sim.vehicle.remus100 import Remus100Params
 
-    params, sea, n_sub = Remus100Params(), _es_sea(), 20
     out = []
     for batch in s.batches:
-        state, uc, _ = _dynamics_inputs(batch)
-        rate = best_rate(lambda st=state, u=uc: step_in_sea(params, sea, st, u, 0.0, n_sub),
-                         batch * n_sub, s)
-        threads = _threads(batch)
+        rate = best_rate(_in_sea_call(batch), batch * _IN_SEA_SUB, s)
         out.append(record("vehicle_in_sea", batch=batch, backend="numba", waves=True,
-                          vehicle_substeps_per_s=rate, n_sub=n_sub, threads=threads,
-                          integrator=params.config.integrator))
+                          vehicle_substeps_per_s=rate, n_sub=_IN_SEA_SUB,
+                          threads=_threads(batch),
+                          integrator=Remus100Params().config.integrator))
     return out
 
 

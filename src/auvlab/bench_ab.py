@@ -255,17 +255,14 @@ def _env_kernel_workload(rng: Any, n_envs: int) -> Callable[[], int]:
 
 
 def _in_sea_workload(batch: int = 1024) -> Callable[[], int]:
-    # the inputs and call of ``auvlab bench sim``'s vehicle_in_sea case at batch 1024
-    from auvlab.bench import _dynamics_inputs, _es_sea
-    from auvlab.sim.in_sea import step_in_sea
-    from auvlab.sim.vehicle.remus100 import Remus100Params
+    # the call of ``auvlab bench sim``'s vehicle_in_sea case at batch 1024
+    from auvlab.bench import _IN_SEA_SUB, _in_sea_call
 
-    params, sea, n_sub = Remus100Params(), _es_sea(), 20
-    state, uc, _ = _dynamics_inputs(batch)
+    call = _in_sea_call(batch)
 
     def in_sea() -> int:
-        step_in_sea(params, sea, state, uc, 0.0, n_sub)
-        return n_sub * batch
+        call()
+        return _IN_SEA_SUB * batch
 
     return in_sea
 
