@@ -325,3 +325,38 @@ def test_copied_vector_env_and_assigned_generator_list_step_alike() -> None:
     np.testing.assert_array_equal(twin.step(a)[0], env.step(a)[0])
     env.core.rngs = [copy.deepcopy(g) for g in twin.core.rngs]
     np.testing.assert_array_equal(env.step(a)[0], twin.step(a)[0])
+
+
+def test_reset_row_helpers_copy_rows_and_leave_their_inputs_alone() -> None:
+    """The nested-dataclass row helpers behind every reset: ``_set_rows`` returns new arrays with
+    only the given rows replaced (the old state, which callers may hold, is untouched),
+    ``_take_rows`` gathers rows, and ``_concat_rows`` of one part is that part."""
+    from auvlab.envs.core import _concat_rows, _set_rows, _take_rows
+    from auvlab.tasks.data_collection import DataCollectionMetrics
+    from auvlab.tasks.metrics import CommonMetrics
+
+    def metrics(n: int, base: float) -> DataCollectionMetrics:
+        v = base + np.arange(n * 2, dtype=np.float64).reshape(n, 2)
+        return DataCollectionMetrics(
+            common=CommonMetrics(time_s=v[:, 0].copy(), energy_j=v.copy(), danger_time_s=2 * v,
+                                 distance_m=3 * v, collisions=v.astype(np.int64)),
+            served=(10 * v).astype(np.int64), overflows=v[:, 1].astype(np.int64))
+
+    old, new = metrics(4, 0.0), metrics(2, 100.0)
+    before = _take_rows(old, np.arange(4))
+    out = _set_rows(old, np.array([3, 1]), new)
+    assert type(out) is DataCollectionMetrics and type(out.common) is CommonMetrics
+    np.testing.assert_array_equal(out.common.energy_j[[3, 1]], new.common.energy_j)
+    np.testing.assert_array_equal(out.common.energy_j[[0, 2]], old.common.energy_j[[0, 2]])
+    np.testing.assert_array_equal(out.served[[3, 1]], new.served)
+    assert out.overflows.dtype == np.int64 and out.overflows[3] == new.overflows[0]
+    for a, b in ((old.common.energy_j, before.common.energy_j), (old.served, before.served),
+                 (old.common.time_s, before.common.time_s)):
+        np.testing.assert_array_equal(a, b)  # the input is unchanged
+    assert out.common.energy_j is not old.common.energy_j
+    taken = _take_rows(out, np.array([1]))
+    np.testing.assert_array_equal(taken.common.distance_m, new.common.distance_m[[1]])
+    assert _concat_rows([new]) is new
+    both = _concat_rows([_take_rows(new, np.array([0])), _take_rows(new, np.array([1]))])
+    np.testing.assert_array_equal(both.common.danger_time_s, new.common.danger_time_s)
+    np.testing.assert_array_equal(both.served, new.served)

@@ -362,3 +362,23 @@ def test_core_reset_rows_and_sensors_are_checked() -> None:
         core.sensors = core.sensors  # type: ignore[misc]
     with pytest.raises(AttributeError):
         core.cfg = core.cfg  # type: ignore[misc]
+
+
+def test_core_seabed_is_the_numpy_lookup_bit_for_bit() -> None:
+    """The cores' compiled seabed lookup (used at every reset) gives ``Bathymetry.depth_at``'s
+    bits inside and outside the grid, keeps the points' shape, and hands points that are not
+    finite to the numpy lookup."""
+    from auvlab.envs.vector import DataCollectionVectorEnv, TargetTrackingVectorEnv
+
+    rng = np.random.default_rng(4)
+    for cls in (DataCollectionVectorEnv, TargetTrackingVectorEnv):
+        core = cls(num_envs=1, sea="calm", n_auvs=1).core
+        xy = rng.uniform(-40.0, 260.0, (7, 60, 2))
+        xy[0, 0] = core.bathy.x0, core.bathy.y0  # a node, and the far corner
+        xy[0, 1] = core.bathy.extent[1], core.bathy.extent[3]
+        got, want = core.seabed(xy), core.bathy.depth_at(xy)
+        assert got.shape == (7, 60) and got.tobytes() == want.tobytes()
+        bad = xy[:2].copy()
+        bad[1, 3, 0] = np.nan
+        with np.errstate(invalid="ignore"), pytest.raises(IndexError):
+            core.seabed(bad)  # the numpy lookup's own answer to NaN (an invalid cell index)

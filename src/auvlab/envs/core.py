@@ -40,7 +40,7 @@ draws per environment.)
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, fields, is_dataclass, replace
+from dataclasses import dataclass, fields, is_dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -69,6 +69,7 @@ from auvlab.envs.kernels import (
     limit_checks,
     observe_few,
     seabed_bounds,
+    seabed_depths,
     sonar_ranges,
     usv_follow,
 )
@@ -180,35 +181,54 @@ class _RowGenerators:
 _Limits = tuple[NDArray[np.bool_], dict[str, NDArray[np.bool_]], NDArray[np.bool_]]
 
 
+_PLANS: dict[type, tuple[tuple[str, bool], ...]] = {}
+
+
+def _plan(batch: Any) -> tuple[tuple[str, bool], ...]:
+    """(field name, whether it holds a dataclass) per field of the dataclass ``batch``.
+
+    The row helpers below run on every reset, where ``dataclasses.fields``, ``is_dataclass`` and
+    ``replace`` per field and level cost more than the copies themselves; each class is inspected
+    once (a field holds a dataclass or an array, the same for every instance).
+    """
+    cls = type(batch)
+    plan = _PLANS.get(cls)
+    if plan is None:
+        plan = _PLANS[cls] = tuple((f.name, is_dataclass(getattr(batch, f.name)))
+                                   for f in fields(batch))
+    return plan
+
+
 def _set_rows(batch: Any, rows: NDArray[np.int64], new: Any) -> Any:
     """Copy of a (nested) frozen dataclass of arrays with rows ``rows`` taken from ``new``."""
     out = {}
-    for f in fields(batch):
-        a, b = getattr(batch, f.name), getattr(new, f.name)
-        if is_dataclass(a):
-            out[f.name] = _set_rows(a, rows, b)
+    for name, nested in _plan(batch):
+        a, b = getattr(batch, name), getattr(new, name)
+        if nested:
+            out[name] = _set_rows(a, rows, b)
         else:
             arr = np.array(a, copy=True)
             arr[rows] = b
-            out[f.name] = arr
-    return replace(batch, **out)
+            out[name] = arr
+    return type(batch)(**out)
 
 
 def _take_rows(batch: Any, rows: NDArray[np.int64]) -> Any:
     out = {}
-    for f in fields(batch):
-        a = getattr(batch, f.name)
-        out[f.name] = _take_rows(a, rows) if is_dataclass(a) else np.asarray(a)[rows]
-    return replace(batch, **out)
+    for name, nested in _plan(batch):
+        a = getattr(batch, name)
+        out[name] = _take_rows(a, rows) if nested else np.asarray(a)[rows]
+    return type(batch)(**out)
 
 
 def _concat_rows(parts: list[Any]) -> Any:
-    first = parts[0]
+    if len(parts) == 1:  # one environment's part already has its one row
+        return parts[0]
     out = {}
-    for f in fields(first):
-        vals = [getattr(p, f.name) for p in parts]
-        out[f.name] = _concat_rows(vals) if is_dataclass(vals[0]) else np.concatenate(vals, 0)
-    return replace(first, **out)
+    for name, nested in _plan(parts[0]):
+        vals = [getattr(p, name) for p in parts]
+        out[name] = _concat_rows(vals) if nested else np.concatenate(vals, 0)
+    return type(parts[0])(**out)
 
 
 class BatchedCore:
@@ -379,8 +399,16 @@ class BatchedCore:
         return self.eta[:, :3].reshape(self.n_envs, self.n_auvs, 3)
 
     def seabed(self, xy: F64) -> F64:
-        """Seabed depth [m] at (..., 2) points."""
-        return self.bathy.depth_at(xy)
+        """Seabed depth [m] at (..., 2) points: :meth:`~auvlab.sim.terrain.Bathymetry.depth_at`,
+        compiled (:func:`~auvlab.envs.kernels.seabed_depths`, the same bits) unless a point is
+        not finite."""
+        xy = np.asarray(xy, dtype=np.float64)
+        flat = np.ascontiguousarray(xy.reshape(-1, 2))
+        out = np.empty(flat.shape[0])
+        b = self.bathy
+        if seabed_depths(b.depth, b.x0, b.y0, b.dx, b.dy, flat, out):
+            return out.reshape(xy.shape[:-1])
+        return b.depth_at(xy)
 
     def goals(self) -> F64:
         """(n_envs, n_auvs or 1, 3) each AUV's current goal, NED [m]: its target node (data
@@ -400,7 +428,7 @@ class BatchedCore:
         """
         rows = np.asarray(rows, dtype=np.int64).reshape(-1)
         if rows.size and (rows.min() < 0 or rows.max() >= self.n_envs
-                          or np.unique(rows).size != rows.size):
+                          or (rows.size > 1 and np.unique(rows).size != rows.size)):
             raise ValueError(f"reset: rows must be distinct environment indices in "
                              f"[0, {self.n_envs}), got {rows.tolist()}")
         for e, g in zip(rows, rngs, strict=True):
@@ -438,7 +466,7 @@ class BatchedCore:
         self.time_s[rows] = 0.0
         self.steps[rows] = 0
         pos = self.positions[rows]
-        self.usv_xy[rows] = pos[..., :2].mean(axis=1)
+        self.usv_xy[rows] = np.add.reduce(pos[..., :2], axis=1) / N  # .mean's bits, no wrapper
         self.pos_est[rows] = pos
         self.hold[rows] = pos
         for e in rows:
@@ -1109,7 +1137,10 @@ class DataCollectionCore(BatchedCore):
         st, ev, feat = self._features
         if st is self.state and ev is events:  # the compiled step computed these features
             return feat if every_row(rows, self.n_envs) else feat[rows]
-        return dc.task_features(self.cfg, self._take(self.state, rows), self._take(events, rows))
+        # row-wise arithmetic: the whole batch's features, then the rows, is the same bits and
+        # cheaper than gathering the rows of every state and event array first
+        feat = dc.task_features(self.cfg, self.state, events)
+        return feat if every_row(rows, self.n_envs) else feat[rows]
 
     def summary(self) -> dict[str, F64]:
         """Per-environment episode metrics so far (SSN, EC, DT, ...), each (n_envs,)."""

@@ -66,6 +66,7 @@ __all__ = [
     "sonar_ranges",
     "bilinear_depth",
     "seabed_bounds",
+    "seabed_depths",
     "assemble_observation",
     "observe_few",
     "OBSERVE_FEW_BELOW",
@@ -234,6 +235,20 @@ def bilinear_depth(depth, x0, y0, dx, dy, x, y, idx=0.0, idy=0.0):  # type: igno
     ty = fy - j
     return ((1 - tx) * (1 - ty) * depth[i, j] + tx * (1 - ty) * depth[i + 1, j]
             + (1 - tx) * ty * depth[i, j + 1] + tx * ty * depth[i + 1, j + 1])
+
+
+@njit(cache=True)
+def seabed_depths(depth, x0, y0, dx, dy, xy, out):  # type: ignore[no-untyped-def]
+    """:func:`bilinear_depth` at each (north, east) row of ``xy`` into ``out``, which is
+    :meth:`auvlab.sim.terrain.Bathymetry.depth_at` bit for bit (the same operations in the same
+    order); returns False, with ``out`` partly written, at the first point that is not finite
+    (the numpy lookup decides what those give)."""
+    for n in range(xy.shape[0]):
+        x, y = xy[n, 0], xy[n, 1]
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return False
+        out[n] = bilinear_depth(depth, x0, y0, dx, dy, x, y)
+    return True
 
 
 @njit(cache=True)

@@ -149,12 +149,16 @@ def solve_dispersion(omega: Array, h: float, g: float = 9.81) -> Array:
     """
     w2 = np.asarray(omega, dtype=np.float64) ** 2
     k = (w2 / g) / np.sqrt(np.tanh(w2 * h / g))
+    tol = 1e-13 * w2
+    # runs at every episode reset: g k is formed once per iteration and th**2 written th * th
+    # (what numpy's power does for 2), so each Newton step is the same bits with fewer ufuncs
     for _ in range(50):
         th = np.tanh(k * h)
-        res = g * k * th - w2
-        if np.all(np.abs(res) <= 1e-13 * w2):
+        gk = g * k
+        res = gk * th - w2
+        if (np.abs(res) <= tol).all():
             break
-        k = k - res / (g * th + g * k * h * (1.0 - th**2))
+        k = k - res / (g * th + gk * h * (1.0 - th * th))
     return k
 
 
