@@ -289,13 +289,16 @@ def test_metrics_take_the_cores_contact_or_compute_it() -> None:
 
 def test_threaded_draws_give_the_one_thread_episode(monkeypatch: pytest.MonkeyPatch) -> None:
     """From PARALLEL_ROWS environments on, the arrivals and the sensor noise are drawn on numba's
-    threads: the VectorEnv's observations and rewards are those of the one-thread draws."""
+    threads, and from SERIAL_BELOW vehicles on the power and the observation assembly run there:
+    the VectorEnv's observations and rewards are those of one thread."""
+    import auvlab.envs.core as core
     import auvlab.envs.draws as draws
 
     n = draws.PARALLEL_ROWS + 4
+    assert 2 * n >= core.SERIAL_BELOW
 
     def episode() -> list[np.ndarray]:
-        venv = DataCollectionVectorEnv(num_envs=n, sea="es", episode_s=4.0)
+        venv = DataCollectionVectorEnv(num_envs=n, sea="es", episode_s=4.0, n_auvs=2)
         obs, _ = venv.reset(seed=3)
         out = [obs]
         acts = np.random.default_rng(1).uniform(-1.0, 1.0, (5, n, 6))
@@ -306,6 +309,7 @@ def test_threaded_draws_give_the_one_thread_episode(monkeypatch: pytest.MonkeyPa
 
     threaded = episode()
     monkeypatch.setattr(draws, "PARALLEL_ROWS", 10**9)
+    monkeypatch.setattr(core, "SERIAL_BELOW", 10**9)
     for x, y in zip(threaded, episode(), strict=True):
         np.testing.assert_array_equal(x, y)
 

@@ -63,6 +63,7 @@ from auvlab.envs.kernels import (
     OBSERVE_FEW_BELOW,
     action_references,
     assemble_observation,
+    assemble_observation_parallel,
     data_collection_step_drawing,
     env_kernels,
     ideal_env_substeps,
@@ -560,8 +561,8 @@ class BatchedCore:
         energy = self.cfg.energy
         speed = self.log_speed
         if energy.model == "drag_fit":
-            p, mean = tk.drag_fit_power(speed, np.asarray(hovering, bool).reshape(E * N),
-                                        self._drag_fit)
+            kern = tk.drag_fit_power if E * N < SERIAL_BELOW else tk.drag_fit_power_parallel
+            p, mean = kern(speed, np.asarray(hovering, bool).reshape(E * N), self._drag_fit)
             return p.reshape(E, N, K), mean.reshape(E, N)
         from auvlab.sim.vehicle.remus100 import _propeller  # see report: make it public
 
@@ -829,7 +830,8 @@ class BatchedCore:
         gyro = flat(m.gyro, 3) if m.gyro is not None else np.zeros((B, 3))
         out = np.empty((B, self.obs_dim), dtype=np.float32)
         b = self.bathy
-        assemble_observation(
+        kern = assemble_observation if B < SERIAL_BELOW else assemble_observation_parallel
+        kern(
             flat(m.eta, 6), flat(m.nu, 6), flat(m.vw, 3), flat(m.pos, 3), flat(m.goal, 3),
             flat(m.ranges, S), flat(m.task, m.task.shape[-1]), N, b.depth, b.x0, b.y0, b.dx,
             b.dy, self._scale_vec, self._adcp_bias, flat(m.att_rv, 3), gyro,

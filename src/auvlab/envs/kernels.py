@@ -68,6 +68,7 @@ __all__ = [
     "seabed_bounds",
     "seabed_depths",
     "assemble_observation",
+    "assemble_observation_parallel",
     "observe_few",
     "OBSERVE_FEW_BELOW",
     "action_references",
@@ -563,6 +564,92 @@ def usv_follow(usv_xy, auv_pos, reach, out):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def _assemble_vehicle(b, eta, nu, vw, pos_obs, goal, ranges, task, n_auvs, depth, x0, y0, dx,  # type: ignore[no-untyped-def]
+                      dy, scales, adcp_bias, att_rv, gyro_add, sonar_z, sonar_noise, out):
+    """Row ``b`` of :func:`assemble_observation` (the body of both batch kernels below)."""
+    S, T = ranges.shape[1], task.shape[1]
+    s_pos, s_cur, s_dep, s_rate, s_son = scales[0], scales[1], scales[2], scales[3], scales[4]
+    noisy_att = att_rv.shape[0] > 0
+    noisy_sonar = sonar_z.shape[0] > 0
+    cph, sph, cth, sth, cps, sps = attitude_trig(eta[b])
+    # R(Theta) (Fossen 2021 Eq. 2.18); the body vector is R^T v
+    r00, r01, r02 = cps * cth, -sps * cph + cps * sth * sph, sps * sph + cps * cph * sth
+    r10, r11, r12 = sps * cth, cps * cph + sph * sth * sps, -cps * sph + sth * sps * cph
+    r20, r21, r22 = -sth, cth * sph, cth * cph
+    px, py, pz = pos_obs[b, 0], pos_obs[b, 1], pos_obs[b, 2]
+    o = out[b]
+    # goal offset, body frame
+    gx, gy, gz = goal[b, 0] - px, goal[b, 1] - py, goal[b, 2] - pz
+    o[0] = _scaled(r00 * gx + r10 * gy + r20 * gz, s_pos)
+    o[1] = _scaled(r01 * gx + r11 * gy + r21 * gz, s_pos)
+    o[2] = _scaled(r02 * gx + r12 * gy + r22 * gz, s_pos)
+    # measured water velocity, body frame
+    vx, vy, vz = vw[b, 0], vw[b, 1], vw[b, 2]
+    o[3] = _scaled(r00 * vx + r10 * vy + r20 * vz + adcp_bias[0], s_cur)
+    o[4] = _scaled(r01 * vx + r11 * vy + r21 * vz + adcp_bias[1], s_cur)
+    o[5] = _scaled(r02 * vx + r12 * vy + r22 * vz + adcp_bias[2], s_cur)
+    # depth and altitude (seabed under the true position)
+    seabed = bilinear_depth(depth, x0, y0, dx, dy, eta[b, 0], eta[b, 1])
+    o[6] = _scaled_unsigned(pz, s_dep)
+    o[7] = _scaled_unsigned(seabed - pz, s_dep)
+    # attitude quaternion (Fossen 2021 Eq. 2.63), eta >= 0, IMU noise as a small rotation
+    cr, sr = math.cos(0.5 * eta[b, 3]), math.sin(0.5 * eta[b, 3])
+    cp, sp = math.cos(0.5 * eta[b, 4]), math.sin(0.5 * eta[b, 4])
+    cy, sy = math.cos(0.5 * eta[b, 5]), math.sin(0.5 * eta[b, 5])
+    q0 = cr * cp * cy + sr * sp * sy
+    q1 = sr * cp * cy - cr * sp * sy
+    q2 = cr * sp * cy + sr * cp * sy
+    q3 = cr * cp * sy - sr * sp * cy
+    if q0 < 0.0:
+        q0, q1, q2, q3 = -q0, -q1, -q2, -q3
+    n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    q0, q1, q2, q3 = q0 / n, q1 / n, q2 / n, q3 / n
+    if noisy_att:
+        ax, ay, az = att_rv[b, 0], att_rv[b, 1], att_rv[b, 2]
+        ang = math.sqrt(ax * ax + ay * ay + az * az)
+        if ang > 0.0:
+            ax, ay, az = ax / ang, ay / ang, az / ang
+        else:
+            ax = ay = az = 0.0
+        sa = math.sin(0.5 * ang)
+        d0, d1, d2, d3 = math.cos(0.5 * ang), ax * sa, ay * sa, az * sa
+        # Hamilton product q * dq (Fossen 2021 Eq. 2.56)
+        m0 = q0 * d0 - q1 * d1 - q2 * d2 - q3 * d3
+        m1 = q0 * d1 + q1 * d0 + q2 * d3 - q3 * d2
+        m2 = q0 * d2 - q1 * d3 + q2 * d0 + q3 * d1
+        m3 = q0 * d3 + q1 * d2 - q2 * d1 + q3 * d0
+        n = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2 + m3 * m3)
+        q0, q1, q2, q3 = m0 / n, m1 / n, m2 / n, m3 / n
+        if q0 < 0.0:
+            q0, q1, q2, q3 = -q0, -q1, -q2, -q3
+    o[8], o[9], o[10], o[11] = (_finite_clip(q0), _finite_clip(q1), _finite_clip(q2),
+                                _finite_clip(q3))
+    # angular rates
+    for i in range(3):
+        o[12 + i] = _scaled(nu[b, 3 + i] + gyro_add[b, i], s_rate)
+    # sonar ranges (noise floor and range-proportional noise; no echo stays max range)
+    for k in range(S):
+        r = ranges[b, k]
+        if noisy_sonar and r < sonar_noise[2]:
+            sd = math.hypot(sonar_noise[0], sonar_noise[1] * r)
+            r = min(max(r + sonar_z[b, k] * sd, 0.0), sonar_noise[2])
+        o[15 + k] = _scaled_unsigned(r, s_son)
+    # other AUVs of the environment, in index order, body frame
+    base = b - b % n_auvs
+    c = 15 + S
+    for j in range(base, base + n_auvs):
+        if j == b:
+            continue
+        ox, oy, oz = pos_obs[j, 0] - px, pos_obs[j, 1] - py, pos_obs[j, 2] - pz
+        o[c] = _scaled(r00 * ox + r10 * oy + r20 * oz, s_pos)
+        o[c + 1] = _scaled(r01 * ox + r11 * oy + r21 * oz, s_pos)
+        o[c + 2] = _scaled(r02 * ox + r12 * oy + r22 * oz, s_pos)
+        c += 3
+    for k in range(T):
+        o[c + k] = _finite_clip(task[b, k])
+
+
+@njit(cache=True)
 def assemble_observation(eta, nu, vw, pos_obs, goal, ranges, task, n_auvs, depth, x0, y0,  # type: ignore[no-untyped-def]
                          dx, dy, scales, adcp_bias, att_rv, gyro_add, sonar_z, sonar_noise,
                          out):
@@ -587,87 +674,20 @@ def assemble_observation(eta, nu, vw, pos_obs, goal, ranges, task, n_auvs, depth
         sonar_noise: [noise_std m, noise_frac, max_range m].
         out: (B, D) float32, written.
     """
-    B, S, T = eta.shape[0], ranges.shape[1], task.shape[1]
-    s_pos, s_cur, s_dep, s_rate, s_son = scales[0], scales[1], scales[2], scales[3], scales[4]
-    noisy_att = att_rv.shape[0] > 0
-    noisy_sonar = sonar_z.shape[0] > 0
-    for b in range(B):
-        cph, sph, cth, sth, cps, sps = attitude_trig(eta[b])
-        # R(Theta) (Fossen 2021 Eq. 2.18); the body vector is R^T v
-        r00, r01, r02 = cps * cth, -sps * cph + cps * sth * sph, sps * sph + cps * cph * sth
-        r10, r11, r12 = sps * cth, cps * cph + sph * sth * sps, -cps * sph + sth * sps * cph
-        r20, r21, r22 = -sth, cth * sph, cth * cph
-        px, py, pz = pos_obs[b, 0], pos_obs[b, 1], pos_obs[b, 2]
-        o = out[b]
-        # goal offset, body frame
-        gx, gy, gz = goal[b, 0] - px, goal[b, 1] - py, goal[b, 2] - pz
-        o[0] = _scaled(r00 * gx + r10 * gy + r20 * gz, s_pos)
-        o[1] = _scaled(r01 * gx + r11 * gy + r21 * gz, s_pos)
-        o[2] = _scaled(r02 * gx + r12 * gy + r22 * gz, s_pos)
-        # measured water velocity, body frame
-        vx, vy, vz = vw[b, 0], vw[b, 1], vw[b, 2]
-        o[3] = _scaled(r00 * vx + r10 * vy + r20 * vz + adcp_bias[0], s_cur)
-        o[4] = _scaled(r01 * vx + r11 * vy + r21 * vz + adcp_bias[1], s_cur)
-        o[5] = _scaled(r02 * vx + r12 * vy + r22 * vz + adcp_bias[2], s_cur)
-        # depth and altitude (seabed under the true position)
-        seabed = bilinear_depth(depth, x0, y0, dx, dy, eta[b, 0], eta[b, 1])
-        o[6] = _scaled_unsigned(pz, s_dep)
-        o[7] = _scaled_unsigned(seabed - pz, s_dep)
-        # attitude quaternion (Fossen 2021 Eq. 2.63), eta >= 0, IMU noise as a small rotation
-        cr, sr = math.cos(0.5 * eta[b, 3]), math.sin(0.5 * eta[b, 3])
-        cp, sp = math.cos(0.5 * eta[b, 4]), math.sin(0.5 * eta[b, 4])
-        cy, sy = math.cos(0.5 * eta[b, 5]), math.sin(0.5 * eta[b, 5])
-        q0 = cr * cp * cy + sr * sp * sy
-        q1 = sr * cp * cy - cr * sp * sy
-        q2 = cr * sp * cy + sr * cp * sy
-        q3 = cr * cp * sy - sr * sp * cy
-        if q0 < 0.0:
-            q0, q1, q2, q3 = -q0, -q1, -q2, -q3
-        n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        q0, q1, q2, q3 = q0 / n, q1 / n, q2 / n, q3 / n
-        if noisy_att:
-            ax, ay, az = att_rv[b, 0], att_rv[b, 1], att_rv[b, 2]
-            ang = math.sqrt(ax * ax + ay * ay + az * az)
-            if ang > 0.0:
-                ax, ay, az = ax / ang, ay / ang, az / ang
-            else:
-                ax = ay = az = 0.0
-            sa = math.sin(0.5 * ang)
-            d0, d1, d2, d3 = math.cos(0.5 * ang), ax * sa, ay * sa, az * sa
-            # Hamilton product q * dq (Fossen 2021 Eq. 2.56)
-            m0 = q0 * d0 - q1 * d1 - q2 * d2 - q3 * d3
-            m1 = q0 * d1 + q1 * d0 + q2 * d3 - q3 * d2
-            m2 = q0 * d2 - q1 * d3 + q2 * d0 + q3 * d1
-            m3 = q0 * d3 + q1 * d2 - q2 * d1 + q3 * d0
-            n = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2 + m3 * m3)
-            q0, q1, q2, q3 = m0 / n, m1 / n, m2 / n, m3 / n
-            if q0 < 0.0:
-                q0, q1, q2, q3 = -q0, -q1, -q2, -q3
-        o[8], o[9], o[10], o[11] = (_finite_clip(q0), _finite_clip(q1), _finite_clip(q2),
-                                    _finite_clip(q3))
-        # angular rates
-        for i in range(3):
-            o[12 + i] = _scaled(nu[b, 3 + i] + gyro_add[b, i], s_rate)
-        # sonar ranges (noise floor and range-proportional noise; no echo stays max range)
-        for k in range(S):
-            r = ranges[b, k]
-            if noisy_sonar and r < sonar_noise[2]:
-                sd = math.hypot(sonar_noise[0], sonar_noise[1] * r)
-                r = min(max(r + sonar_z[b, k] * sd, 0.0), sonar_noise[2])
-            o[15 + k] = _scaled_unsigned(r, s_son)
-        # other AUVs of the environment, in index order, body frame
-        base = b - b % n_auvs
-        c = 15 + S
-        for j in range(base, base + n_auvs):
-            if j == b:
-                continue
-            ox, oy, oz = pos_obs[j, 0] - px, pos_obs[j, 1] - py, pos_obs[j, 2] - pz
-            o[c] = _scaled(r00 * ox + r10 * oy + r20 * oz, s_pos)
-            o[c + 1] = _scaled(r01 * ox + r11 * oy + r21 * oz, s_pos)
-            o[c + 2] = _scaled(r02 * ox + r12 * oy + r22 * oz, s_pos)
-            c += 3
-        for k in range(T):
-            o[c + k] = _finite_clip(task[b, k])
+    for b in range(eta.shape[0]):
+        _assemble_vehicle(b, eta, nu, vw, pos_obs, goal, ranges, task, n_auvs, depth, x0, y0,
+                          dx, dy, scales, adcp_bias, att_rv, gyro_add, sonar_z, sonar_noise, out)
+
+
+# a twin, not one body compiled twice: see _sonar_parallel
+@njit(cache=True, parallel=True)
+def assemble_observation_parallel(eta, nu, vw, pos_obs, goal, ranges, task, n_auvs, depth, x0,  # type: ignore[no-untyped-def]
+                                  y0, dx, dy, scales, adcp_bias, att_rv, gyro_add, sonar_z,
+                                  sonar_noise, out):
+    """:func:`assemble_observation` with the vehicles on numba's threads (the same bits)."""
+    for b in prange(eta.shape[0]):
+        _assemble_vehicle(b, eta, nu, vw, pos_obs, goal, ranges, task, n_auvs, depth, x0, y0,
+                          dx, dy, scales, adcp_bias, att_rv, gyro_add, sonar_z, sonar_noise, out)
 
 
 #: :func:`observe_few` serves batches below this many vehicles; larger ones draw, march the

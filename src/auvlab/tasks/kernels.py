@@ -43,7 +43,7 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numpy.typing import NDArray
 
 from auvlab.tasks.acoustics import noise_level, source_level, thorp_absorption
@@ -59,7 +59,7 @@ from auvlab.tasks.energy import EnergyParams
 from auvlab.tasks.metrics import CommonMetrics
 
 __all__ = ["TERM_NAMES", "step_constants", "data_collection_step", "unpack_step", "auv_contact",
-           "drag_fit_constants", "drag_fit_power"]
+           "drag_fit_constants", "drag_fit_power", "drag_fit_power_parallel"]
 
 TERM_NAMES: tuple[str, ...] = tuple(k for k in RewardWeights.model_fields if k != "scale")
 """The reward terms in :func:`~auvlab.tasks.data_collection.reward_terms`'s order (that of
@@ -447,6 +447,19 @@ def drag_fit_constants(params: EnergyParams) -> NDArray[np.float64]:
 
 
 @njit(**_NJ)
+def _drag_fit_row(b, speed, hovering, c, p, mean):  # type: ignore[no-untyped-def]
+    K = speed.shape[1]
+    for k in range(K):
+        if hovering[b]:
+            p[b, k] = c[7]
+            continue
+        v = abs(speed[b, k])
+        eta = _max(((c[1] * v + c[2]) * v + c[3]) * v + c[4], c[5])
+        p[b, k] = c[0] * math.pow(v, 3.0) / eta + c[6]
+    mean[b] = _sum(p[b]) / K
+
+
+@njit(**_NJ)
 def drag_fit_power(speed, hovering, c):  # type: ignore[no-untyped-def]
     """:func:`auvlab.tasks.energy.drag_fit_power` of (B, K) sub-step speeds [m/s] with (B,) hover
     flags, and its mean over the sub-steps (``ndarray.mean(axis=-1)``): (B, K), (B,) [W].
@@ -455,14 +468,19 @@ def drag_fit_power(speed, hovering, c):  # type: ignore[no-untyped-def]
     p = np.empty((B, K))
     mean = np.empty(B)
     for b in range(B):
-        for k in range(K):
-            if hovering[b]:
-                p[b, k] = c[7]
-                continue
-            v = abs(speed[b, k])
-            eta = _max(((c[1] * v + c[2]) * v + c[3]) * v + c[4], c[5])
-            p[b, k] = c[0] * math.pow(v, 3.0) / eta + c[6]
-        mean[b] = _sum(p[b]) / K
+        _drag_fit_row(b, speed, hovering, c, p, mean)
+    return p, mean
+
+
+# a twin, not one body compiled twice: numba's disk cache does not key on parallel=True
+@njit(cache=True, error_model="numpy", parallel=True)
+def drag_fit_power_parallel(speed, hovering, c):  # type: ignore[no-untyped-def]
+    """:func:`drag_fit_power` with the rows on numba's threads (the same bits)."""
+    B, K = speed.shape
+    p = np.empty((B, K))
+    mean = np.empty(B)
+    for b in prange(B):
+        _drag_fit_row(b, speed, hovering, c, p, mean)
     return p, mean
 
 
