@@ -120,6 +120,34 @@ def test_batch_call_matches_law_and_reset() -> None:
     assert set(CONTROLLERS) >= {"s-surface", "pid", "pvs", "ideal"}
 
 
+def test_same_float_is_bitwise() -> None:
+    from auvlab.control.base import same_float
+
+    assert same_float(1.5, 1.5) and same_float(-0.0, -0.0)
+    assert not same_float(0.0, -0.0) and not same_float(math.nan, math.nan)
+    assert not same_float(1.0, math.nextafter(1.0, 2.0))
+
+
+def test_s_surface_memo_of_sin_theta_d_is_exact() -> None:
+    """The pitch mode's memoised sin(theta_d) leaves the law's commands and state row those of
+    a law that recomputes it every call: references held, changed, and +0.0 / -0.0."""
+    from auvlab.control.s_surface import CS_TH_KEY, s_surface_law
+
+    ctrl = make_controller("s-surface", batch=1)
+    st = _start()
+    eta, nu, ua = st.eta[0].copy(), st.nu[0].copy(), st.u_actual[0].copy()
+    vw = np.array([0.2, -0.1, 0.05])
+    kept, fresh = ctrl.state.data[0].copy(), ctrl.state.data[0].copy()
+    for theta in (0.1, 0.1, 0.1, -0.2, -0.2, 0.0, -0.0, -0.0, 0.0, 0.3, 0.1):
+        ref = pack_reference(1, 1200.0, theta=theta, psi_dot=0.05)[0]
+        u_kept, u_fresh = np.empty(3), np.empty(3)
+        s_surface_law(ctrl._cp, kept, eta, nu, ua, ref, vw, 0.05, u_kept)
+        fresh[CS_TH_KEY] = math.nan  # forget the memo
+        s_surface_law(ctrl._cp, fresh, eta, nu, ua, ref, vw, 0.05, u_fresh)
+        assert u_kept.tobytes() == u_fresh.tobytes()
+        assert kept.tobytes() == fresh.tobytes(), theta
+
+
 def test_ideal_moves_within_limits() -> None:
     ideal = make_controller("ideal")
     eta, nu = np.zeros((1, 6)), np.zeros((1, 6))

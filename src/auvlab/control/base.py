@@ -68,6 +68,7 @@ __all__ = [
     "water_in_body",
     "water_in_body_trig",
     "exp_stale",
+    "same_float",
     "rate_limit",
     "integrate_heading",
     "propeller_command",
@@ -517,6 +518,15 @@ def exp_stale(x: float, x_prev: float, e_prev: float) -> bool:
     select, which would make the memo useless; a store cannot be speculated.
     """
     return not (x == x_prev and e_prev > 0.0)
+
+
+@njit(cache=True, inline="always")
+def same_float(a: float, b: float) -> bool:
+    """Whether ``a`` and ``b`` are the same float64 bit for bit (NaN is never the same; -0.0 is
+    not 0.0): the key test of a memo whose value is a pure function of the key, such as
+    :func:`~auvlab.sim.polytrig.sincos_poly` (a memo keyed on ``==`` alone could return sin(0.0)
+    for -0.0). Store the new pair inside the miss branch, as for :func:`exp_stale`."""
+    return a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
 
 
 @njit(cache=True, inline="always")

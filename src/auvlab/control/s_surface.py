@@ -69,6 +69,7 @@ from auvlab.control.base import (
     exp_stale,
     integrate_heading,
     propeller_command,
+    same_float,
     water_in_body_trig,
     wrap_angle,
 )
@@ -145,9 +146,10 @@ class SSurfaceConfig(StrictModel):
  CP_EPSIMAX, CP_ITF, CP_LA, CP_THMAX, CP_FF, CP_DU, CP_DMAX, CP_NMAX, CP_NRATE, CP_QFIN,
  CP_IRUD, CP_ISTERN, CP_BG, CP_NR, CP_NRR, CP_UMIN, CP_CFULL, CP_ITADCP, CP_NRU, CP_STHMAX,
  N_CP) = range(31)
-# state; CS_X_* / CS_E_* memoise the filters' exp(-dt / T) (see base.exp_stale)
+# state; CS_X_* / CS_E_* memoise the filters' exp(-dt / T) (see base.exp_stale), CS_TH_KEY /
+# CS_TH_SIN the pitch mode's sin(theta_d) (held over an RL step's sub-steps; base.same_float)
 (CS_INIT, CS_PSI_D, CS_TH_X, CS_N, CS_VN, CS_VE, CS_VD, CS_X_ADCP, CS_E_ADCP, CS_X_TF, CS_E_TF,
- N_CS) = range(12)
+ CS_TH_KEY, CS_TH_SIN, N_CS) = range(14)
 
 
 def _pack(cfg: SSurfaceConfig) -> np.ndarray:
@@ -206,6 +208,9 @@ def s_surface(zeta1: float, zeta2: float, e: float, e_dot: float) -> float:
 #   formation only: no reassociation, NaN and inf propagate) fuses the multiply-adds; together
 #   with the polynomial trig this cut the S-surface law from ~0.7x to ~0.55x a vehicle sub-step
 #   (``auvlab bench sim``, controller_cost records).
+# * the pitch mode's sin(theta_d) is memoised in the state row, keyed bit for bit
+#   (``base.same_float``): the reference is held over an RL step's sub-steps, so the polynomial
+#   runs once per RL step (0.65x -> 0.61x a sub-step on 2026-12-18).
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-untyped-def]
     """One control step of the S-surface controller for one vehicle (paper Eq. (8)).
@@ -213,7 +218,7 @@ def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignor
     Args:
         cp: packed gains (``CP_*``).
         cs: (N_CS,) state row, mutated: [initialised, psi_d rad, reference-filter state rad, rpm,
-            filtered ADCP current NED m/s].
+            filtered ADCP current NED m/s, the memos of ``CS_X_*`` ... ``CS_TH_SIN``].
         eta: (6,) pose [m, rad]; nu: (6,) velocity over ground [m/s, rad/s].
         ua: (3,) actual actuators [rad, rad, rpm].
         ref: (N_REF,) reference (see :mod:`auvlab.control.base`).
@@ -240,12 +245,14 @@ def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignor
     init, psi_d, th_x, n_c = cs[CS_INIT], cs[CS_PSI_D], cs[CS_TH_X], cs[CS_N]
     vn, ve, vd = cs[CS_VN], cs[CS_VE], cs[CS_VD]
     x_adcp, e_adcp, x_tf, e_tf = cs[CS_X_ADCP], cs[CS_E_ADCP], cs[CS_X_TF], cs[CS_E_TF]
+    th_key, th_sin = cs[CS_TH_KEY], cs[CS_TH_SIN]
     if init == 0.0:
         init = 1.0
         psi_d = psi
         th_x = theta if depth_mode else clip(ref_theta, -th_max, th_max)
         n_c = n_actual
         vn, ve, vd = vw_n, vw_e, vw_d
+        th_key = math.nan  # no memoised sin(theta_d) yet
     # attitude trigonometry once (current rotation, Euler rates, depth rate of the current)
     sphi, cphi = sincos_poly(phi)
     sth, cth = sincos_poly(theta)
@@ -295,7 +302,11 @@ def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignor
         theta_d = math.asin(s_theta_d)
     else:
         theta_d = clip(ref_theta, -th_max, th_max)
-        s_theta_d = sincos_poly(theta_d)[0]
+        if same_float(theta_d, th_key):
+            s_theta_d = th_sin
+        else:
+            s_theta_d = sincos_poly(theta_d)[0]
+            cs[CS_TH_KEY], cs[CS_TH_SIN] = theta_d, s_theta_d  # here: see base.exp_stale
     theta_dot_d = (theta_d - th_x) * itf
     u_pitch = s_surface(z1p, z2p, (theta_d - theta) * iesp, (theta_dot_d - theta_dot) * iedsp)
     if ff > 0.5:
