@@ -1137,11 +1137,10 @@ class DataCollectionCore(BatchedCore):
     def _task_obs(self, rows: NDArray[np.int64], eta: F64, events: Any) -> F64:
         events = events if events is not None else self.last_events
         st, ev, feat = self._features
-        if st is self.state and ev is events:  # the compiled step computed these features
-            return feat if every_row(rows, self.n_envs) else feat[rows]
-        # row-wise arithmetic: the whole batch's features, then the rows, is the same bits and
-        # cheaper than gathering the rows of every state and event array first
-        feat = dc.task_features(self.cfg, self.state, events)
+        if not (st is self.state and ev is events):  # else the compiled step computed these
+            # row-wise arithmetic: the whole batch's features, then the rows, is the same bits
+            # and cheaper than gathering the rows of every state and event array first
+            feat = dc.task_features(self.cfg, self.state, events)
         return feat if every_row(rows, self.n_envs) else feat[rows]
 
     def summary(self) -> dict[str, F64]:
