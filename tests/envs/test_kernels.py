@@ -220,6 +220,97 @@ def test_seabed_lookup_multiplies_only_where_that_is_the_division() -> None:
                 depth, 1.0, -2.0, d, d, x, y)
 
 
+def _echo_brackets(depth, x0, y0, dx, n, rng):  # type: ignore[no-untyped-def]
+    """Rays from random poses over and off the grid, each with its first 1 m bracket of the
+    seabed (the march without skipping, by plain lookups): (lo, hi, ox, oy, oz, dx, dy, dz)."""
+    from auvlab.envs.kernels import _exact_inverse, bilinear_depth
+
+    inv = _exact_inverse(dx)
+    nx, ny = depth.shape
+    rows = []
+    while len(rows) < n:
+        o = np.array([rng.uniform(x0 - 30.0, x0 + dx * nx + 30.0),
+                      rng.uniform(y0 - 30.0, y0 + dx * ny + 30.0), rng.uniform(0.0, depth.min())])
+        d = rng.normal(0.0, 1.0, 3)
+        d[2] = abs(d[2]) + 0.05 * rng.random()  # down, some of them nearly level
+        d /= np.linalg.norm(d)
+        for k in range(1, 120):
+            s = float(k)
+            g = o[2] + s * d[2] - bilinear_depth(depth, x0, y0, dx, dx, o[0] + s * d[0],
+                                                 o[1] + s * d[1], inv, inv)
+            if g >= 0.0:
+                rows.append((s - 1.0, s, *o, *d))
+                break
+    return np.array(rows), inv
+
+
+def _bisect_by_lookups(row, depth, x0, y0, dx, inv):  # type: ignore[no-untyped-def]
+    """The sonar's 24 halvings as they were: a seabed lookup at every midpoint."""
+    from auvlab.envs.kernels import bilinear_depth
+
+    lo, hi, ox, oy, oz, ex, ey, ez = (float(v) for v in row)
+    for _ in range(24):
+        mid = 0.5 * (lo + hi)
+        if oz + mid * ez - bilinear_depth(depth, x0, y0, dx, dx, ox + mid * ex, oy + mid * ey,
+                                          inv, inv) >= 0.0:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
+
+
+_GRIDS = {  # (depth, x0, y0, spacing): the shipped terrains, a rough grid far from the origin
+    "data-collection": lambda rng: (make_bathymetry(TerrainConfig()), None),
+    "tracking": lambda rng: (make_bathymetry(TRACKING_TERRAIN), None),
+    "rough-3m": lambda rng: (None, (rng.uniform(30.0, 60.0, (30, 40)), 1.0e4, -2.0e4, 3.0)),
+}
+
+
+@pytest.mark.parametrize("grid", sorted(_GRIDS))
+def test_sonar_halvings_by_cell_polynomial_are_the_lookups_bit_for_bit(grid: str) -> None:
+    """``halve_echo`` decides most halvings from the seabed cell's quadratic or its root, not a
+    lookup: its ranges have the bytes of 24 looked-up halvings, and of its own lookup-only
+    mode (``margin=inf``). A wrong coefficient, root band or certificate fails here."""
+    from auvlab.envs.kernels import _SIGN_MARGIN, _cell_polynomial, halve_echo
+
+    rng = np.random.default_rng(7)
+    bathy, raw = _GRIDS[grid](rng)
+    depth, x0, y0, dx = raw if raw else (bathy.depth, bathy.x0, bathy.y0, bathy.dx)
+    rows, inv = _echo_brackets(depth, x0, y0, dx, 1500, rng)
+    in_cell = 0
+    for row in rows:
+        args = (*row, depth, x0, y0, dx, dx, inv, inv)
+        ref = _bisect_by_lookups(row, depth, x0, y0, dx, inv)
+        assert halve_echo(*args, _SIGN_MARGIN) == ref and halve_echo(*args, np.inf) == ref, row
+        in_cell += _cell_polynomial(*row, depth, x0, y0, dx, dx, inv, inv)[0]
+    assert in_cell > 0.3 * len(rows)  # the polynomial path is taken, not only the lookups
+
+
+def test_cell_polynomial_matches_the_lookup_to_rounding() -> None:
+    """Inside one cell the polynomial and the lookup differ by rounding only: over random rays
+    and points of three grids the difference stays 1,000 times below the margin that lets the
+    polynomial's sign stand in for the lookup's."""
+    from auvlab.envs.kernels import _SIGN_MARGIN, _cell_polynomial, bilinear_depth
+
+    rng = np.random.default_rng(8)
+    worst = 0.0
+    for grid in sorted(_GRIDS):
+        bathy, raw = _GRIDS[grid](rng)
+        depth, x0, y0, dx = raw if raw else (bathy.depth, bathy.x0, bathy.y0, bathy.dx)
+        rows, inv = _echo_brackets(depth, x0, y0, dx, 400, rng)
+        for lo, hi, ox, oy, oz, ex, ey, ez in rows:
+            ok, c0, c1, c2, scale = _cell_polynomial(lo, hi, ox, oy, oz, ex, ey, ez, depth, x0,
+                                                     y0, dx, dx, inv, inv)
+            if not ok:
+                continue
+            for s in rng.uniform(lo, hi, 8):
+                look = oz + s * ez - bilinear_depth(depth, x0, y0, dx, dx, ox + s * ex,
+                                                    oy + s * ey, inv, inv)
+                u = s - lo
+                worst = max(worst, abs(c0 + u * (c1 + u * c2) - look) / (_SIGN_MARGIN * scale))
+    assert 0.0 < worst < 1e-3
+
+
 @pytest.mark.parametrize("spacing", [2.0, 3.0])  # multiply by 1/dx, and divide
 def test_sonar_bisection_resolves_the_echo_to_a_step_over_2_to_the_25(spacing: float) -> None:
     """Over a flat seabed the first echo of a beam going down at bz is at (D - z) / bz exactly.

@@ -16,7 +16,9 @@ same 24 bisection steps, same bilinear seabed and cylinder intersection); the nu
 costs ~0.5 ms per vehicle, which alone would cap an environment at a few hundred steps per
 second. The compiled march also skips the samples it can prove clear of the seabed (from the
 grid's shallowest node and a bound on its slope, :func:`seabed_bounds`), which leaves every
-range unchanged and cuts the lookups of a beam in open water from one per sample to a few.
+range unchanged and cuts the lookups of a beam in open water from one per sample to a few;
+:func:`halve_echo` decides most halvings from the seabed cell's quadratic instead of a lookup,
+with the lookups' signs, so the same ranges.
 
 :func:`assemble_observation` is paper Eq. (5) from the sensor readings in one pass (body-frame
 rotations, quaternion with IMU noise, scaling, other AUVs); its numpy reference is
@@ -67,6 +69,7 @@ __all__ = [
     "bilinear_depth",
     "seabed_bounds",
     "seabed_depths",
+    "halve_echo",
     "assemble_observation",
     "assemble_observation_parallel",
     "observe_few",
@@ -383,25 +386,170 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
             prev = min(k * step, max_range) if skip else s
             k += 1
         work[5, n] = r
-    for _ in range(24):
-        for i in range(n_todo):
-            n = todo[i]
-            lo, hi = work[3, n], work[4, n]
-            mid = 0.5 * (lo + hi)
-            gm = oz + mid * work[2, n] - bilinear_depth(
-                depth, x0, y0, dx, dy, ox + mid * work[0, n], oy + mid * work[1, n], idx, idy)
-            if gm >= 0.0:
-                work[4, n] = mid
-            else:
-                work[3, n] = mid
     for i in range(n_todo):
         n = todo[i]
-        work[5, n] = 0.5 * (work[3, n] + work[4, n])
+        work[5, n] = halve_echo(work[3, n], work[4, n], ox, oy, oz, work[0, n], work[1, n],
+                                work[2, n], depth, x0, y0, dx, dy, idx, idy, _SIGN_MARGIN)
     for n in range(n_b):
         r = work[5, n]
         if radii.shape[0] > 0:
             r = min(r, _ray_cylinders(ox, oy, work[0, n], work[1, n], centers, radii, max_range))
         out[b, n] = r
+
+
+# Beyond _SIGN_MARGIN times the cell's scale (_cell_polynomial) the cell polynomial's sign is
+# the lookup's: the two differ by rounding only, a few eps (2.2e-16) times that scale, and
+# 1e-12 is ~4,500 eps (tests/envs/test_kernels.py measures the difference).
+_SIGN_MARGIN = 1e-12
+
+
+@njit(cache=True, inline="always")
+def _grid_axis(g, n):  # type: ignore[no-untyped-def]
+    """(cell, regime) of a grid coordinate as :func:`bilinear_depth` clamps it: regime -1 below
+    the grid (fraction 0 in cell 0), 1 above it (fraction 1 in cell n - 2), 0 inside."""
+    if g < 0.0:
+        return 0, -1
+    if g > n - 1.0:
+        return n - 2, 1
+    return min(int(g), n - 2), 0
+
+
+@njit(cache=True, inline="always")
+def _grid_coord(o, d, s, c0, dc, ic):  # type: ignore[no-untyped-def]
+    """Grid coordinate of the ray point ``o + s d``, as :func:`bilinear_depth` forms it."""
+    return (o + s * d - c0) * ic if ic != 0.0 else (o + s * d - c0) / dc
+
+
+@njit(cache=True, inline="always")
+def _cell_polynomial(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx, idy):  # type: ignore[no-untyped-def]
+    """``(ok, c0, c1, c2, scale)``: whether the ray's bracket [lo, hi] lies in one seabed cell,
+    the clearance ``oz + s dzr - depth`` there as ``c0 + u (c1 + u c2)`` in u = s - lo, and the
+    size [m] of the terms whose rounding the lookup and the polynomial differ by.
+
+    Every lookup between the bracket's ends then falls in that cell: the grid coordinate of
+    ``o + s d`` is monotone in s in floating point too (each rounded operation is), so a point
+    between the ends has a cell (and clamping) between theirs. Inside one cell the bilinear
+    depth along a ray is a quadratic in s.
+    """
+    nx, ny = depth.shape
+    ax, ay = _grid_coord(ox, dxr, lo, x0, dx, idx), _grid_coord(oy, dyr, lo, y0, dy, idy)
+    bx, by = _grid_coord(ox, dxr, hi, x0, dx, idx), _grid_coord(oy, dyr, hi, y0, dy, idy)
+    if not (math.isfinite(ax) and math.isfinite(ay) and math.isfinite(bx) and math.isfinite(by)):
+        return False, 0.0, 0.0, 0.0, 0.0
+    i, rx = _grid_axis(ax, nx)
+    j, ry = _grid_axis(ay, ny)
+    i2, rx2 = _grid_axis(bx, nx)
+    j2, ry2 = _grid_axis(by, ny)
+    if i != i2 or rx != rx2 or j != j2 or ry != ry2:
+        return False, 0.0, 0.0, 0.0, 0.0
+    # fractions at lo and their rates per metre of ray (0 where the grid is clamped)
+    tx = ax - i if rx == 0 else (0.0 if rx < 0 else 1.0)
+    ty = ay - j if ry == 0 else (0.0 if ry < 0 else 1.0)
+    vx = dxr / dx if rx == 0 else 0.0
+    vy = dyr / dy if ry == 0 else 0.0
+    d00, d10, d01, d11 = depth[i, j], depth[i + 1, j], depth[i, j + 1], depth[i + 1, j + 1]
+    da, db, dd = d10 - d00, d01 - d00, d00 - d10 - d01 + d11
+    c0 = oz + lo * dzr - (d00 + da * tx + db * ty + dd * tx * ty)
+    c1 = dzr - (da * vx + db * vy + dd * (tx * vy + ty * vx))
+    # the world and grid coordinates (in cells) times the depth differences they weigh, the
+    # depths, the ray's z
+    cells = ((abs(ox) + abs(oy) + 2.0 * abs(hi)) / min(dx, dy)
+             + abs(ax) + abs(ay) + abs(bx) + abs(by))
+    scale = ((cells + 4.0) * (abs(da) + abs(db) + abs(dd))
+             + 4.0 * max(abs(d00), abs(d10), abs(d01), abs(d11)) + abs(oz) + abs(lo) + abs(hi))
+    return True, c0, c1, -dd * vx * vy, scale
+
+
+# Half-width of the band around the cell polynomial's root inside which halve_echo evaluates
+# the polynomial [m]: wide enough that the clearance at its edges is far beyond the margin.
+_BAND = 1e-6
+
+
+@njit(cache=True, inline="always")
+def _poly(c0, c1, c2, u):  # type: ignore[no-untyped-def]
+    return c0 + u * (c1 + u * c2)
+
+
+@njit(cache=True, inline="always")
+def _root_in(c0, c1, c2, w):  # type: ignore[no-untyped-def]
+    """A root of ``c0 + c1 u + c2 u^2`` in [0, w], NaN if none is found (the stable
+    quadratic formula; the caller certifies what it uses)."""
+    if c2 == 0.0:
+        return -c0 / c1 if c1 != 0.0 else math.nan
+    disc = c1 * c1 - 4.0 * c2 * c0
+    if not disc >= 0.0:
+        return math.nan
+    q = -0.5 * (c1 + math.copysign(math.sqrt(disc), c1))
+    r1 = q / c2
+    if r1 >= 0.0 and r1 <= w:
+        return r1
+    return c0 / q if q != 0.0 else math.nan
+
+
+@njit(cache=True)
+def halve_echo(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx, idy, margin):  # type: ignore[no-untyped-def]
+    """The sonar's 24 bisections of one beam's bracket; returns the range ``(lo + hi) / 2``.
+
+    Args:
+        lo, hi: the bracket [m along the beam]: lo clear of the seabed, hi not.
+        ox, oy, oz: the sonar's NED position [m]; dxr, dyr, dzr: the beam's NED direction.
+        depth ... idy: the seabed grid (:func:`bilinear_depth`).
+        margin: clearances beyond ±margin times the cell's scale are decided by the cell
+            polynomial (:data:`_SIGN_MARGIN`); ``inf`` looks every midpoint up.
+
+    Each halving needs only the sign of the clearance at the midpoint. Once the bracket lies in
+    one grid cell (:func:`_cell_polynomial`, tried after each looked-up halving) the clearance
+    there is a quadratic in s, the same real function as the lookup, which it matches to
+    rounding. Its sign decides wherever it is beyond the margin, where the two signs agree;
+    within the margin the lookup decides. Outside a band of ±``_BAND`` around the quadratic's
+    root, a comparison with the root decides, once four points certify it. So every sign, and
+    the range, is the lookup's bit for bit (``tests/envs/test_kernels.py``), at a third of the
+    cost (a seabed lookup is a chain of ~20 dependent operations).
+    """
+    left = 24
+    ok = False
+    c0 = c1 = c2 = 0.0
+    base = lo
+    while left > 0:
+        ok, c0, c1, c2, scale = _cell_polynomial(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0,
+                                                 y0, dx, dy, idx, idy)
+        if ok:
+            base = lo
+            margin = margin * scale
+            break
+        mid = 0.5 * (lo + hi)
+        below = oz + mid * dzr - bilinear_depth(depth, x0, y0, dx, dy, ox + mid * dxr,
+                                                oy + mid * dyr, idx, idy) >= 0.0
+        hi = mid if below else hi
+        lo = lo if below else mid
+        left -= 1
+    # Comparisons with the polynomial's root decide the halvings whose midpoint lies outside
+    # the band [a, b] around it, once the polynomial is certified beyond -margin on [lo, a] and
+    # beyond +margin on [b, hi]: checking the four points suffices for a quadratic that is
+    # negative at lo and a and positive at b and hi (a root in [lo, a] or [b, hi] would make
+    # three, and an extremum inside either interval would contradict the signs at the others).
+    a, b = -math.inf, math.inf  # no band: every midpoint evaluates the polynomial
+    if left > 0:
+        r = _root_in(c0, c1, c2, hi - base)
+        sa, sb = base + r - _BAND, base + r + _BAND
+        if (lo < sa and sb < hi and _poly(c0, c1, c2, lo - base) < -margin
+                and _poly(c0, c1, c2, sa - base) < -margin
+                and _poly(c0, c1, c2, sb - base) > margin
+                and _poly(c0, c1, c2, hi - base) > margin):
+            a, b = sa, sb
+    for _ in range(left):
+        mid = 0.5 * (lo + hi)
+        if mid > a and mid < b:  # (a branch that rarely changes its mind; below = ... does not)
+            gm = _poly(c0, c1, c2, mid - base)
+            if gm < margin and gm > -margin:  # rare: the lookup decides
+                gm = oz + mid * dzr - bilinear_depth(depth, x0, y0, dx, dy, ox + mid * dxr,
+                                                     oy + mid * dyr, idx, idy)
+            below = gm >= 0.0
+        else:
+            below = mid >= b
+        hi = mid if below else hi
+        lo = lo if below else mid
+    return 0.5 * (lo + hi)
 
 
 # Two functions, not one body compiled twice: numba's on-disk cache keys an entry on the
