@@ -466,6 +466,14 @@ _BAND = 1e-6
 
 
 @njit(cache=True, inline="always")
+def _clearance(s, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx, idy):  # type: ignore[no-untyped-def]
+    """Looked-up clearance at ``s`` along the ray: ray depth - seabed depth [m] (>= 0: at or
+    below the seabed)."""
+    return oz + s * dzr - bilinear_depth(depth, x0, y0, dx, dy, ox + s * dxr, oy + s * dyr, idx,
+                                         idy)
+
+
+@njit(cache=True, inline="always")
 def _poly(c0, c1, c2, u):  # type: ignore[no-untyped-def]
     return c0 + u * (c1 + u * c2)
 
@@ -518,8 +526,8 @@ def halve_echo(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx, id
             margin = margin * scale
             break
         mid = 0.5 * (lo + hi)
-        below = oz + mid * dzr - bilinear_depth(depth, x0, y0, dx, dy, ox + mid * dxr,
-                                                oy + mid * dyr, idx, idy) >= 0.0
+        below = _clearance(mid, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx,
+                           idy) >= 0.0
         hi = mid if below else hi
         lo = lo if below else mid
         left -= 1
@@ -542,8 +550,7 @@ def halve_echo(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx, id
         if mid > a and mid < b:  # (a branch that rarely changes its mind; below = ... does not)
             gm = _poly(c0, c1, c2, mid - base)
             if gm < margin and gm > -margin:  # rare: the lookup decides
-                gm = oz + mid * dzr - bilinear_depth(depth, x0, y0, dx, dy, ox + mid * dxr,
-                                                     oy + mid * dyr, idx, idy)
+                gm = _clearance(mid, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx, idy)
             below = gm >= 0.0
         else:
             below = mid >= b
