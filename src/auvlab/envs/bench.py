@@ -1,8 +1,9 @@
 """Environment throughput: RL steps per second of data collection, 2 AUVs, ES waves.
 
 :func:`bench_env` measures the single Gymnasium environment and the native batched VectorEnv
-(RL steps summed over the batch), random actions, S-surface control, sensor noise on. The
-first steps (numba compilation, cached on disk) are excluded. Records:
+(RL steps summed over the batch, at 64, 256 and 1024 environments: where the batch stops
+paying), random actions, S-surface control, sensor noise on. The first steps (numba
+compilation, cached on disk) are excluded. Records:
 ``{env, n_envs, n_auvs, sea, rl_steps_per_s}``.
 """
 
@@ -59,7 +60,7 @@ def bench_env(quick: bool = False, n_auvs: int = 2, sea: str = "es") -> list[dic
 
     out.append({"env": _ENV, "n_envs": 1, "n_auvs": n_auvs, "sea": sea,
                 "rl_steps_per_s": _rate(single, acts, seconds, 1)})
-    for n in (64,) if quick else (64, 256):
+    for n in (64,) if quick else (64, 256, 1024):
         venv = DataCollectionVectorEnv(num_envs=n, sea=sea, n_auvs=n_auvs)
         venv.reset(seed=0)
         vacts = rng.uniform(-1.0, 1.0, (8, n, 3 * n_auvs))

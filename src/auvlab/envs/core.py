@@ -298,9 +298,11 @@ class BatchedCore:
         self._adcp_bias = (np.zeros(3) if sensors.adcp.noiseless
                            else np.asarray(sensors.adcp.bias, dtype=np.float64))
         self._sonar_noise = np.array([so.noise_std, so.noise_frac, so.max_range])
-        # the sonar's skip bounds are computed once, so the grid must not change under them
+        # the sonar's skip bounds and the seas' reference depth are computed once, so the grid
+        # must not change under them
         self.bathy.depth.setflags(write=False)
         self._seabed_bounds = seabed_bounds(self.bathy.depth, self.bathy.dx, self.bathy.dy)
+        self._mean_depth = self.bathy.mean_depth
         self._every = np.ones(n_envs, dtype=bool)  # "every environment" masks (never written)
         self._every.setflags(write=False)
         # observe_few's constant arguments: the noise layout and sensor constants, the sonar's
@@ -442,7 +444,7 @@ class BatchedCore:
             part, start = self._task_reset(g)
             task_parts.append(part)
             starts.append(start[0])
-            sea = build_sea(self.sea_cfg, self.bathy.mean_depth, g)
+            sea = build_sea(self.sea_cfg, self._mean_depth, g)
             seas.append(sea)
             heading = np.pi * (2.0 * g.random(self.n_auvs) - 1.0)
             starts[-1] = np.concatenate([start[0], heading[:, None]], axis=-1)
