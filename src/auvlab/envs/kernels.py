@@ -319,11 +319,11 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
                    d_min, slope, out):
     """Every beam of vehicle ``b`` (the body of both batch sonar kernels below).
 
-    Two passes: the march brackets each beam's first echo between two samples, then the
-    bisections of all bracketed beams run in lockstep, one halving of every beam per pass. A
-    bisection is a chain of 24 dependent seabed lookups; side by side the beams' chains overlap
-    in the CPU instead of waiting on each other. Each beam does the same operations in the same
-    order as a bisection of its own, so the ranges are the same bits.
+    Two passes: the march brackets each beam's first echo between two samples, then
+    :func:`halve_echo` bisects each bracketed beam (24 halvings, most decided without a seabed
+    lookup, with the lookups' signs). Until 2026-12-18 the halvings were lookups run in lockstep
+    over the beams, so that their dependent chains overlapped; with few lookups left, one beam
+    after another is as fast.
     """
     n_b = beams.shape[0]
     n_s = int(math.ceil((max_range + step) / step - 1e-12))
