@@ -286,6 +286,55 @@ def test_sonar_halvings_by_cell_polynomial_are_the_lookups_bit_for_bit(grid: str
     assert in_cell > 0.3 * len(rows)  # the polynomial path is taken, not only the lookups
 
 
+def _extreme_brackets():  # type: ignore[no-untyped-def]
+    """(lo, hi, ox, oy, oz, dx_ray, dy_ray, dz_ray, depth, x0, y0, spacing) cases a review
+    found where an earlier halve_echo differed from the lookups: a cell polynomial that
+    overflows (spacing 2^-520 and 1e-157), subnormal depths (the margin underflowed), and a
+    direction of norm 1e9 far from the origin (the margin assumed unit beams)."""
+    import math
+
+    out = []
+    for d in (2.0**-520, 1e-157):
+        e = math.sqrt(1.0 - 0.72)
+        out.append((0.05 * d / 0.6, 0.45 * d / 0.6, 0.25 * d, 0.25 * d, 0.75, 0.6, 0.6, e,
+                    np.array([[1.0, 1.0], [1.0, 0.0]]), 0.0, 0.0, d))
+    rng = np.random.default_rng(3)
+    for _ in range(100):
+        depth = rng.integers(1000, 3000, (2, 2)).astype(float) * 5e-324
+        out.append((0.0, 4000 * 5e-324, float(rng.random()), float(rng.random()), 0.0, 0.0, 0.0,
+                    1.0, depth, 0.0, 0.0, 1.0))
+    depth = np.array([[3.0] * 2, [2.0] * 2, [1.0] * 2, [0.0] * 2])
+    for k in range(200):
+        out.append(((1e9 + 1.2) / 1e9, (1e9 + 1.8) / 1e9, 0.0, 0.5, 1.5 + k * 3.3e-8, 1e9, 0.0,
+                    0.0, depth, 1e9, 0.0, 1.0))
+    return out
+
+
+def test_sonar_halvings_bit_for_bit_on_extreme_grids() -> None:
+    """Overflowing polynomials, subnormal depths and non-unit directions: ``halve_echo`` still
+    gives the looked-up halvings' bytes (there it falls back to the lookups or widens its
+    margin), with the default margin and with ``margin=inf``."""
+    from auvlab.envs.kernels import _SIGN_MARGIN, _exact_inverse, bilinear_depth, halve_echo
+
+    n_bracketed = 0
+    for lo, hi, ox, oy, oz, ex, ey, ez, depth, x0, y0, d in _extreme_brackets():
+        inv = _exact_inverse(d)
+
+        def clearance(s, depth=depth, x0=x0, y0=y0, d=d, inv=inv,  # type: ignore[no-untyped-def]
+                      ox=ox, oy=oy, oz=oz, ex=ex, ey=ey, ez=ez):
+            return oz + s * ez - bilinear_depth(depth, x0, y0, d, d, ox + s * ex, oy + s * ey,
+                                                inv, inv)
+
+        if not (clearance(lo) < 0.0 <= clearance(hi)):
+            continue
+        n_bracketed += 1
+        row = np.array([lo, hi, ox, oy, oz, ex, ey, ez])
+        ref = _bisect_by_lookups(row, depth, x0, y0, d, inv)
+        args = (lo, hi, ox, oy, oz, ex, ey, ez, depth, x0, y0, d, d, inv, inv)
+        assert halve_echo(*args, _SIGN_MARGIN) == ref and halve_echo(*args, np.inf) == ref, args
+    assert n_bracketed > 100
+
+
 def test_cell_polynomial_matches_the_lookup_to_rounding() -> None:
     """Inside one cell the polynomial and the lookup differ by rounding only: over random rays
     and points of three grids the difference stays 1,000 times below the margin that lets the

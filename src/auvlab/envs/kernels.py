@@ -399,8 +399,10 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
 
 # Beyond _SIGN_MARGIN times the cell's scale (_cell_polynomial) the cell polynomial's sign is
 # the lookup's: the two differ by rounding only, a few eps (2.2e-16) times that scale, and
-# 1e-12 is ~4,500 eps (tests/envs/test_kernels.py measures the difference).
+# 1e-12 is ~4,500 eps (tests/envs/test_kernels.py measures the difference). Below _SCALE_MIN
+# the margin would reach subnormal numbers, whose rounding is absolute, not relative.
 _SIGN_MARGIN = 1e-12
+_SCALE_MIN = 1e-280
 
 
 @njit(cache=True, inline="always")
@@ -427,9 +429,12 @@ def _cell_polynomial(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, i
     size [m] of the terms whose rounding the lookup and the polynomial differ by.
 
     Every lookup between the bracket's ends then falls in that cell: the grid coordinate of
-    ``o + s d`` is monotone in s in floating point too (each rounded operation is), so a point
-    between the ends has a cell (and clamping) between theirs. Inside one cell the bilinear
-    depth along a ray is a quadratic in s.
+    ``o + s d`` is monotone in s in floating point too (each rounded operation is, for either
+    sign of d and of the spacing), so a point between the ends has a cell (and clamping)
+    between theirs. Inside one cell the bilinear depth along a ray is a quadratic in s.
+
+    Not ok also where the polynomial could overflow over the bracket or the margin would be
+    subnormal (grids of absurd spacing or depth): the lookups then decide every halving.
     """
     nx, ny = depth.shape
     ax, ay = _grid_coord(ox, dxr, lo, x0, dx, idx), _grid_coord(oy, dyr, lo, y0, dy, idy)
@@ -451,13 +456,19 @@ def _cell_polynomial(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, i
     da, db, dd = d10 - d00, d01 - d00, d00 - d10 - d01 + d11
     c0 = oz + lo * dzr - (d00 + da * tx + db * ty + dd * tx * ty)
     c1 = dzr - (da * vx + db * vy + dd * (tx * vy + ty * vx))
+    c2 = -dd * vx * vy
     # the world and grid coordinates (in cells) times the depth differences they weigh, the
-    # depths, the ray's z
-    cells = ((abs(ox) + abs(oy) + 2.0 * abs(hi)) / min(dx, dy)
+    # depths, the ray's z (|s d| <= |s| (|dx| + |dy| + |dz|): any direction, not only unit ones)
+    reach = abs(hi) * (abs(dxr) + abs(dyr) + abs(dzr) + 1.0)
+    cells = ((abs(ox) + abs(oy) + 2.0 * reach) / min(abs(dx), abs(dy))
              + abs(ax) + abs(ay) + abs(bx) + abs(by))
     scale = ((cells + 4.0) * (abs(da) + abs(db) + abs(dd))
-             + 4.0 * max(abs(d00), abs(d10), abs(d01), abs(d11)) + abs(oz) + abs(lo) + abs(hi))
-    return True, c0, c1, -dd * vx * vy, scale
+             + 4.0 * max(abs(d00), abs(d10), abs(d01), abs(d11)) + abs(oz) + abs(lo) + reach)
+    w = hi - lo
+    bound = abs(c0) + w * (abs(c1) + w * abs(c2))  # |polynomial| over the bracket, at most
+    if not (math.isfinite(bound) and math.isfinite(scale) and scale >= _SCALE_MIN):
+        return False, 0.0, 0.0, 0.0, 0.0
+    return True, c0, c1, c2, scale
 
 
 # Half-width of the band around the cell polynomial's root inside which halve_echo evaluates
@@ -480,8 +491,9 @@ def _poly(c0, c1, c2, u):  # type: ignore[no-untyped-def]
 
 @njit(cache=True, inline="always")
 def _root_in(c0, c1, c2, w):  # type: ignore[no-untyped-def]
-    """A root of ``c0 + c1 u + c2 u^2`` in [0, w], NaN if none is found (the stable
-    quadratic formula; the caller certifies what it uses)."""
+    """A root of ``c0 + c1 u + c2 u^2``, the one in [0, w] where the quadratic formula's first
+    root is not (the stable formula; NaN without a real root). Not checked against [0, w]:
+    the caller certifies what it uses."""
     if c2 == 0.0:
         return -c0 / c1 if c1 != 0.0 else math.nan
     disc = c1 * c1 - 4.0 * c2 * c0
@@ -499,8 +511,9 @@ def halve_echo(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx, id
     """The sonar's 24 bisections of one beam's bracket; returns the range ``(lo + hi) / 2``.
 
     Args:
-        lo, hi: the bracket [m along the beam]: lo clear of the seabed, hi not.
-        ox, oy, oz: the sonar's NED position [m]; dxr, dyr, dzr: the beam's NED direction.
+        lo, hi: the bracket [m along the beam], lo < hi: lo clear of the seabed, hi not.
+        ox, oy, oz: the sonar's NED position [m]; dxr, dyr, dzr: the beam's NED direction
+            (a unit vector in the sonar; the margin allows any).
         depth ... idy: the seabed grid (:func:`bilinear_depth`).
         margin: clearances beyond ±margin times the cell's scale are decided by the cell
             polynomial (:data:`_SIGN_MARGIN`); ``inf`` looks every midpoint up.
@@ -515,7 +528,6 @@ def halve_echo(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx, id
     cost (a seabed lookup is a chain of ~20 dependent operations).
     """
     left = 24
-    ok = False
     c0 = c1 = c2 = 0.0
     base = lo
     while left > 0:
@@ -547,7 +559,8 @@ def halve_echo(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx, id
             a, b = sa, sb
     for _ in range(left):
         mid = 0.5 * (lo + hi)
-        if mid > a and mid < b:  # (a branch that rarely changes its mind; below = ... does not)
+        # a branch taken only near the root, so well predicted; the decision itself is a select
+        if mid > a and mid < b:
             gm = _poly(c0, c1, c2, mid - base)
             if gm < margin and gm > -margin:  # rare: the lookup decides
                 gm = _clearance(mid, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx, idy)
