@@ -220,10 +220,19 @@ def test_seabed_lookup_multiplies_only_where_that_is_the_division() -> None:
                 depth, 1.0, -2.0, d, d, x, y)
 
 
+def _looked_up(s, ray, depth, x0, y0, dx, inv):  # type: ignore[no-untyped-def]
+    """Clearance (ray depth - seabed depth) at ``s`` along ``ray`` = (ox, oy, oz, ex, ey, ez) by
+    a plain seabed lookup, as the sonar computed it before ``halve_echo``."""
+    from auvlab.envs.kernels import bilinear_depth
+
+    ox, oy, oz, ex, ey, ez = ray
+    return oz + s * ez - bilinear_depth(depth, x0, y0, dx, dx, ox + s * ex, oy + s * ey, inv, inv)
+
+
 def _echo_brackets(depth, x0, y0, dx, n, rng):  # type: ignore[no-untyped-def]
     """Rays from random poses over and off the grid, each with its first 1 m bracket of the
     seabed (the march without skipping, by plain lookups): (lo, hi, ox, oy, oz, dx, dy, dz)."""
-    from auvlab.envs.kernels import _exact_inverse, bilinear_depth
+    from auvlab.envs.kernels import _exact_inverse
 
     inv = _exact_inverse(dx)
     nx, ny = depth.shape
@@ -236,9 +245,7 @@ def _echo_brackets(depth, x0, y0, dx, n, rng):  # type: ignore[no-untyped-def]
         d /= np.linalg.norm(d)
         for k in range(1, 120):
             s = float(k)
-            g = o[2] + s * d[2] - bilinear_depth(depth, x0, y0, dx, dx, o[0] + s * d[0],
-                                                 o[1] + s * d[1], inv, inv)
-            if g >= 0.0:
+            if _looked_up(s, (*o, *d), depth, x0, y0, dx, inv) >= 0.0:
                 rows.append((s - 1.0, s, *o, *d))
                 break
     return np.array(rows), inv
@@ -246,13 +253,10 @@ def _echo_brackets(depth, x0, y0, dx, n, rng):  # type: ignore[no-untyped-def]
 
 def _bisect_by_lookups(row, depth, x0, y0, dx, inv):  # type: ignore[no-untyped-def]
     """The sonar's 24 halvings as they were: a seabed lookup at every midpoint."""
-    from auvlab.envs.kernels import bilinear_depth
-
-    lo, hi, ox, oy, oz, ex, ey, ez = (float(v) for v in row)
+    lo, hi, *ray = (float(v) for v in row)
     for _ in range(24):
         mid = 0.5 * (lo + hi)
-        if oz + mid * ez - bilinear_depth(depth, x0, y0, dx, dx, ox + mid * ex, oy + mid * ey,
-                                          inv, inv) >= 0.0:
+        if _looked_up(mid, ray, depth, x0, y0, dx, inv) >= 0.0:
             hi = mid
         else:
             lo = mid
@@ -314,18 +318,14 @@ def test_sonar_halvings_bit_for_bit_on_extreme_grids() -> None:
     """Overflowing polynomials, subnormal depths and non-unit directions: ``halve_echo`` still
     gives the looked-up halvings' bytes (there it falls back to the lookups or widens its
     margin), with the default margin and with ``margin=inf``."""
-    from auvlab.envs.kernels import _SIGN_MARGIN, _exact_inverse, bilinear_depth, halve_echo
+    from auvlab.envs.kernels import _SIGN_MARGIN, _exact_inverse, halve_echo
 
     n_bracketed = 0
     for lo, hi, ox, oy, oz, ex, ey, ez, depth, x0, y0, d in _extreme_brackets():
         inv = _exact_inverse(d)
-
-        def clearance(s, depth=depth, x0=x0, y0=y0, d=d, inv=inv,  # type: ignore[no-untyped-def]
-                      ox=ox, oy=oy, oz=oz, ex=ex, ey=ey, ez=ez):
-            return oz + s * ez - bilinear_depth(depth, x0, y0, d, d, ox + s * ex, oy + s * ey,
-                                                inv, inv)
-
-        if not (clearance(lo) < 0.0 <= clearance(hi)):
+        ray = (ox, oy, oz, ex, ey, ez)
+        if not (_looked_up(lo, ray, depth, x0, y0, d, inv) < 0.0
+                <= _looked_up(hi, ray, depth, x0, y0, d, inv)):
             continue
         n_bracketed += 1
         row = np.array([lo, hi, ox, oy, oz, ex, ey, ez])
@@ -339,7 +339,7 @@ def test_cell_polynomial_matches_the_lookup_to_rounding() -> None:
     """Inside one cell the polynomial and the lookup differ by rounding only: over random rays
     and points of three grids the difference stays 1,000 times below the margin that lets the
     polynomial's sign stand in for the lookup's."""
-    from auvlab.envs.kernels import _SIGN_MARGIN, _cell_polynomial, bilinear_depth
+    from auvlab.envs.kernels import _SIGN_MARGIN, _cell_polynomial
 
     rng = np.random.default_rng(8)
     worst = 0.0
@@ -347,14 +347,13 @@ def test_cell_polynomial_matches_the_lookup_to_rounding() -> None:
         bathy, raw = _GRIDS[grid](rng)
         depth, x0, y0, dx = raw if raw else (bathy.depth, bathy.x0, bathy.y0, bathy.dx)
         rows, inv = _echo_brackets(depth, x0, y0, dx, 400, rng)
-        for lo, hi, ox, oy, oz, ex, ey, ez in rows:
-            ok, c0, c1, c2, scale = _cell_polynomial(lo, hi, ox, oy, oz, ex, ey, ez, depth, x0,
-                                                     y0, dx, dx, inv, inv)
+        for lo, hi, *ray in rows:
+            ok, c0, c1, c2, scale = _cell_polynomial(lo, hi, *ray, depth, x0, y0, dx, dx, inv,
+                                                     inv)
             if not ok:
                 continue
             for s in rng.uniform(lo, hi, 8):
-                look = oz + s * ez - bilinear_depth(depth, x0, y0, dx, dx, ox + s * ex,
-                                                    oy + s * ey, inv, inv)
+                look = _looked_up(s, ray, depth, x0, y0, dx, inv)
                 u = s - lo
                 worst = max(worst, abs(c0 + u * (c1 + u * c2) - look) / (_SIGN_MARGIN * scale))
     assert 0.0 < worst < 1e-3

@@ -225,12 +225,17 @@ def _exact_inverse(d):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, inline="always")
+def _grid_coord(x, x0, dx, idx):  # type: ignore[no-untyped-def]
+    """Grid coordinate (x - x0) / dx of a lookup, by ``idx`` (:func:`_exact_inverse`) unless 0."""
+    return (x - x0) * idx if idx != 0.0 else (x - x0) / dx
+
+
+@njit(cache=True, inline="always")
 def bilinear_depth(depth, x0, y0, dx, dy, x, y, idx=0.0, idy=0.0):  # type: ignore[no-untyped-def]
     """Seabed depth at (x, y), as :meth:`auvlab.sim.terrain.Bathymetry.depth_at` (clamped);
     ``idx``/``idy``: :func:`_exact_inverse` of dx/dy (0.0: divide)."""
     nx, ny = depth.shape
-    gx = (x - x0) * idx if idx != 0.0 else (x - x0) / dx
-    gy = (y - y0) * idy if idy != 0.0 else (y - y0) / dy
+    gx, gy = _grid_coord(x, x0, dx, idx), _grid_coord(y, y0, dy, idy)
     fx = min(max(gx, 0.0), nx - 1.0)
     fy = min(max(gy, 0.0), ny - 1.0)
     i = min(int(fx), nx - 2)
@@ -417,12 +422,6 @@ def _grid_axis(g, n):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, inline="always")
-def _grid_coord(o, d, s, c0, dc, ic):  # type: ignore[no-untyped-def]
-    """Grid coordinate of the ray point ``o + s d``, as :func:`bilinear_depth` forms it."""
-    return (o + s * d - c0) * ic if ic != 0.0 else (o + s * d - c0) / dc
-
-
-@njit(cache=True, inline="always")
 def _cell_polynomial(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx, idy):  # type: ignore[no-untyped-def]
     """``(ok, c0, c1, c2, scale)``: whether the ray's bracket [lo, hi] lies in one seabed cell,
     the clearance ``oz + s dzr - depth`` there as ``c0 + u (c1 + u c2)`` in u = s - lo, and the
@@ -437,8 +436,9 @@ def _cell_polynomial(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, i
     subnormal (grids of absurd spacing or depth): the lookups then decide every halving.
     """
     nx, ny = depth.shape
-    ax, ay = _grid_coord(ox, dxr, lo, x0, dx, idx), _grid_coord(oy, dyr, lo, y0, dy, idy)
-    bx, by = _grid_coord(ox, dxr, hi, x0, dx, idx), _grid_coord(oy, dyr, hi, y0, dy, idy)
+    # the coordinates a lookup at lo and at hi forms (its call sites pass o + s d)
+    ax, ay = _grid_coord(ox + lo * dxr, x0, dx, idx), _grid_coord(oy + lo * dyr, y0, dy, idy)
+    bx, by = _grid_coord(ox + hi * dxr, x0, dx, idx), _grid_coord(oy + hi * dyr, y0, dy, idy)
     if not (math.isfinite(ax) and math.isfinite(ay) and math.isfinite(bx) and math.isfinite(by)):
         return False, 0.0, 0.0, 0.0, 0.0
     i, rx = _grid_axis(ax, nx)
@@ -524,8 +524,9 @@ def halve_echo(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx, id
     rounding. Its sign decides wherever it is beyond the margin, where the two signs agree;
     within the margin the lookup decides. Outside a band of ±``_BAND`` around the quadratic's
     root, a comparison with the root decides, once four points certify it. So every sign, and
-    the range, is the lookup's bit for bit (``tests/envs/test_kernels.py``), at a third of the
-    cost (a seabed lookup is a chain of ~20 dependent operations).
+    the range, is the lookup's bit for bit (``tests/envs/test_kernels.py``), at about half the
+    cost per beam (~300 against 620-720 ns; a seabed lookup is a chain of ~20 dependent
+    operations).
     """
     left = 24
     c0 = c1 = c2 = 0.0
@@ -552,7 +553,7 @@ def halve_echo(lo, hi, ox, oy, oz, dxr, dyr, dzr, depth, x0, y0, dx, dy, idx, id
     if left > 0:
         r = _root_in(c0, c1, c2, hi - base)
         sa, sb = base + r - _BAND, base + r + _BAND
-        if (lo < sa and sb < hi and _poly(c0, c1, c2, lo - base) < -margin
+        if (lo < sa and sb < hi and c0 < -margin  # c0: the polynomial at lo (= base)
                 and _poly(c0, c1, c2, sa - base) < -margin
                 and _poly(c0, c1, c2, sb - base) > margin
                 and _poly(c0, c1, c2, hi - base) > margin):
