@@ -17,9 +17,10 @@ import numpy as np
 from auvlab.envs.data_collection import DataCollectionEnv
 from auvlab.envs.vector import DataCollectionVectorEnv
 
-__all__ = ["bench_env"]
+__all__ = ["bench_env", "flow_error"]
 
 _ENV = "auvlab/DataCollection-v0"
+_FLOW_EVERY = 4  # the approximate record's flow_every
 
 
 def _rate(step: Any, actions: np.ndarray, seconds: float, per_step: int) -> float:
@@ -34,6 +35,40 @@ def _rate(step: Any, actions: np.ndarray, seconds: float, per_step: int) -> floa
             return n * per_step / dt
 
 
+def flow_error(flow_every: int, n_envs: int = 8, steps: int = 30, sea: str = "es",
+               seed: int = 0) -> dict[str, float]:
+    """The error of the flow the vehicles used, against the flow where and when they were.
+
+    Steps a data-collection core (2 AUVs, random actions) with ``flow_every`` and compares the
+    NED water velocity of each vehicle sub-step (``log_vw``) with the wave field evaluated
+    exactly at that sub-step's start pose and time.
+
+    Returns:
+        ``rms`` and ``max`` of the error's norm, and ``flow_rms`` of the flow's norm [m/s].
+    """
+    from auvlab.sim.sea.kernels import water_velocity_batch
+
+    venv = DataCollectionVectorEnv(num_envs=n_envs, sea=sea, n_auvs=2, flow_every=flow_every)
+    venv.reset(seed=seed)
+    core, rng = venv.core, np.random.default_rng(seed)
+    N, K, dt = core.n_auvs, core.n_sub, core.dt
+    err, flow = [], []
+    for _ in range(steps):
+        start, t0 = core.eta.copy(), core.time_s.copy()
+        core.step(rng.uniform(-1.0, 1.0, (n_envs, N, 3)))
+        at = np.concatenate([start[:, None, :3], core.log_eta[:, :-1, :3]], axis=1)
+        for e in range(n_envs):
+            rows = slice(e * N, (e + 1) * N)
+            for k in range(K):
+                exact = water_velocity_batch(core.seas[e], np.ascontiguousarray(at[rows, k]),
+                                             t0[e] + k * dt)
+                err.append(np.linalg.norm(core.log_vw[rows, k] - exact, axis=-1))
+                flow.append(np.linalg.norm(exact, axis=-1))
+    d, f = np.concatenate(err), np.concatenate(flow)
+    return {"rms": float(np.sqrt(np.mean(d * d))), "max": float(d.max()),
+            "flow_rms": float(np.sqrt(np.mean(f * f)))}
+
+
 def bench_env(quick: bool = False, n_auvs: int = 2, sea: str = "es") -> list[dict[str, Any]]:
     """Throughput of the data-collection environment.
 
@@ -43,8 +78,10 @@ def bench_env(quick: bool = False, n_auvs: int = 2, sea: str = "es") -> list[dic
         sea: sea preset.
 
     Returns:
-        One record per configuration: ``env``, ``n_envs``, ``n_auvs``, ``sea``,
-        ``rl_steps_per_s`` (summed over the batch).
+        One record per configuration: ``env``, ``n_envs``, ``n_auvs``, ``sea``, ``flow_every``,
+        ``rl_steps_per_s`` (summed over the batch), ``x_exact`` (the rate over the exact
+        flow's, in alternating turns), ``flow_error_rms_mps`` and ``flow_error_max_mps``
+        (:func:`flow_error`); the last three None where the flow is exact.
     """
     seconds = 1.0 if quick else 3.0
     rng = np.random.default_rng(0)
@@ -58,12 +95,34 @@ def bench_env(quick: bool = False, n_auvs: int = 2, sea: str = "es") -> list[dic
         if term or trunc:
             env.reset()
 
-    out.append({"env": _ENV, "n_envs": 1, "n_auvs": n_auvs, "sea": sea,
-                "rl_steps_per_s": _rate(single, acts, seconds, 1)})
-    for n in (64,) if quick else (64, 256, 1024):
-        venv = DataCollectionVectorEnv(num_envs=n, sea=sea, n_auvs=n_auvs)
+    def rec(env_id: str, n: int, rate: float, every: int = 1,
+            x_exact: float | None = None) -> dict[str, Any]:
+        r = {"env": env_id, "n_envs": n, "n_auvs": n_auvs, "sea": sea, "flow_every": every,
+             "rl_steps_per_s": rate, "x_exact": x_exact, "flow_error_rms_mps": None,
+             "flow_error_max_mps": None}
+        if every > 1:  # the error is the sea's and the paths', measured on a smaller batch
+            e = flow_error(every, n_envs=4 if quick else 16, steps=10 if quick else 30, sea=sea)
+            r["flow_error_rms_mps"], r["flow_error_max_mps"] = e["rms"], e["max"]
+        return r
+
+    def vector(n: int, every: int = 1) -> DataCollectionVectorEnv:
+        venv = DataCollectionVectorEnv(num_envs=n, sea=sea, n_auvs=n_auvs, flow_every=every)
         venv.reset(seed=0)
+        return venv
+
+    out.append(rec(_ENV, 1, _rate(single, acts, seconds, 1)))
+    for n in (64,) if quick else (64, 256, 1024):
         vacts = rng.uniform(-1.0, 1.0, (8, n, 3 * n_auvs))
-        out.append({"env": _ENV + " (VectorEnv)", "n_envs": n, "n_auvs": n_auvs, "sea": sea,
-                    "rl_steps_per_s": _rate(venv.step, vacts, seconds, n)})
+        out.append(rec(_ENV + " (VectorEnv)", n, _rate(vector(n).step, vacts, seconds, n)))
+    # the approximate flow against the exact, in alternating turns (this machine drifts)
+    n = 64 if quick else 256
+    pair = {every: vector(n, every) for every in (1, _FLOW_EVERY)}
+    vacts = rng.uniform(-1.0, 1.0, (8, n, 3 * n_auvs))
+    rates: dict[int, list[float]] = {every: [] for every in pair}
+    for _ in range(3 if quick else 12):
+        for every, venv in pair.items():
+            rates[every].append(_rate(venv.step, vacts, seconds / 6, n))
+    ratio = np.median(np.divide(rates[_FLOW_EVERY], rates[1]))
+    out.append(rec(_ENV + " (VectorEnv)", n, float(np.median(rates[_FLOW_EVERY])), _FLOW_EVERY,
+                   float(ratio)))
     return out

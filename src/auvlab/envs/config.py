@@ -89,6 +89,13 @@ class EnvOptions(StrictModel):
     controller_gains: dict[str, Any] = Field(
         default_factory=dict, description="controller config overrides (validated)"
     )
+    flow_every: int = Field(
+        1, ge=1, le=10,
+        description="evaluate the wave field at each vehicle every this many sub-steps, "
+        "linearly interpolated in time between knots on the path predicted from its velocity "
+        "(1: every sub-step, exact; 4 is faster and approximate: README, Performance). The "
+        "Ideal mode always evaluates every sub-step",
+    )
     usbl: bool = Field(False, description="observe USBL-estimated positions (from a USV)")
     noise: bool = Field(True, description="sensor noise on (False: the noiseless variant)")
     weights: dict[str, float] = Field(default_factory=dict, description="λ overrides")

@@ -552,8 +552,8 @@ class BatchedCore:
         vw_meas, diverged = np.empty((B, 3)), np.empty(B, dtype=bool)
         kern(self._cp, self.controller.state.data, self._p, self.seas,
              N, self.eta, self.nu, self.ua, ref, noise, t0, self.dt, K, self._method,
-             self.log_eta, self.log_nu, self.log_ua, self.log_vw, *self._geo, self.log_speed,
-             self.log_alt, vw_meas, diverged)
+             self.opts.flow_every, self.log_eta, self.log_nu, self.log_ua, self.log_vw,
+             *self._geo, self.log_speed, self.log_alt, vw_meas, diverged)
         return vw_meas, diverged
 
     def _power(self, hovering: NDArray[np.bool_]) -> tuple[F64, F64]:

@@ -95,11 +95,26 @@ def _speed_through_water(cph, sph, cth, sth, cps, sps, v, vw):  # type: ignore[n
     return math.sqrt(du * du + dv * dv + dw * dw)
 
 
+@njit(cache=True, inline="always")
+def _flow_knot(sea, e, v, c1, s1, c2, s2, c3, s3, t, h, work):  # type: ignore[no-untyped-def]
+    """Water velocity [m/s] where the vehicle will be after ``h`` seconds, at time t + h.
+
+    The position is predicted with the velocity over ground held: p + h J_1(Theta) nu[0:3]
+    (Fossen 2021 Eq. 2.18), given cos/sin of the attitude (phi, theta, psi). With the flow at
+    the previous knot, this brackets the ``m`` sub-steps of ``EnvOptions.flow_every``.
+    """
+    u, vv, w = v[0], v[1], v[2]
+    xd = c3 * c2 * u + (-s3 * c1 + c3 * s2 * s1) * vv + (s3 * s1 + c3 * c1 * s2) * w
+    yd = s3 * c2 * u + (c3 * c1 + s1 * s2 * s3) * vv + (-c3 * s1 + s2 * s3 * c1) * w
+    zd = -s2 * u + c2 * s1 * vv + c2 * c1 * w
+    return water_velocity_point(sea, e[0] + h * xd, e[1] + h * yd, e[2] + h * zd, t + h, work)
+
+
 # Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
 # raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
 # (seen twice while developing). Compiling per process costs seconds and is always correct.
 @njit(inline="always")
-def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
+def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method, m,  # type: ignore[no-untyped-def]
                  le, ln, la, lv, vw, vm, uc, depth, grid, ls, lh):
     # libm cos/sin of the attitude, computed once per sub-step: after a sub-step they serve its
     # speed log and the next sub-step's dynamics (the law between them does not move the
@@ -107,9 +122,25 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
     c1, s1, c2, s2, c3, s3 = attitude_trig(e)
     idx, idy = _exact_inverse(grid[2]), _exact_inverse(grid[3])
     work = wave_work(sea)
+    # m > 1: the flow at knots every m sub-steps, linear in time between them (_flow_knot)
+    wn1, we1, wd1 = water_velocity_point(sea, e[0], e[1], e[2], t0, work) if m > 1 else (
+        0.0, 0.0, 0.0)
+    wn0, we0, wd0, seg = wn1, we1, wd1, 1
     for k in range(n_sub):
         t = t0 + k * dt
-        vn, ve, vd = water_velocity_point(sea, e[0], e[1], e[2], t, work)
+        if m == 1:
+            vn, ve, vd = water_velocity_point(sea, e[0], e[1], e[2], t, work)
+        else:
+            i = k % m
+            if i == 0:
+                wn0, we0, wd0 = wn1, we1, wd1
+                seg = min(m, n_sub - k)
+                wn1, we1, wd1 = _flow_knot(sea, e, v, c1, s1, c2, s2, c3, s3, t, seg * dt,
+                                           work)
+            f = i / seg
+            vn = wn0 + (wn1 - wn0) * f
+            ve = we0 + (we1 - we0) * f
+            vd = wd0 + (wd1 - wd0) * f
         vw[0], vw[1], vw[2] = vn, ve, vd
         vm[0] = vn + noise_b[k, 0]
         vm[1] = ve + noise_b[k, 1]
@@ -137,8 +168,8 @@ def env_kernels(law):  # type: ignore[no-untyped-def]
     """The environment sub-step kernels with ``law`` bound in: ``(parallel, serial)``.
 
     Each kernel is ``kernel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub,
-    method, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt, vw_meas,
-    diverged)`` and runs
+    method, flow_every, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt,
+    vw_meas, diverged)`` and runs
     ``n_sub`` closed-loop sub-steps of every vehicle of every environment, in place
     (``prange`` over vehicles in ``parallel``; ``serial`` is one thread, for small batches):
 
@@ -151,8 +182,13 @@ def env_kernels(law):  # type: ignore[no-untyped-def]
     * ref: (B, N_REF) references held over the sub-steps.
     * noise: (B, n_sub, 3) ADCP noise [m/s] added to the true water velocity.
     * t0: (n_envs,) time of the first sub-step [s]; dt: sub-step [s]; method: 0 Euler, 1 RK4.
+    * flow_every: 1 evaluates the wave field at every sub-step; m > 1 at the call's start and
+      then every m sub-steps where the vehicle is predicted to be m sub-steps on
+      (:func:`_flow_knot`), linearly interpolated in time in between (a last, shorter segment
+      when m does not divide n_sub): 1 + ceil(n_sub / m) evaluations instead of n_sub.
     * log_eta, log_nu: (B, n_sub, 6); log_ua, log_vw: (B, n_sub, 3): the state after each
-      sub-step and the true NED water velocity the sub-step used.
+      sub-step and the NED water velocity the sub-step used (the true flow where flow_every
+      is 1, the interpolated flow otherwise).
     * depth: (nx, ny) seabed grid; grid: [x0, y0, dx, dy] of it
       (:class:`~auvlab.sim.terrain.Bathymetry`).
     * log_speed: (B, n_sub) speed through the water after each sub-step [m/s].
@@ -169,14 +205,14 @@ def env_kernels(law):  # type: ignore[no-untyped-def]
     # one body compiled twice (prange is range where parallel is off); safe only because these
     # closures are not cached on disk (see _sonar_parallel in auvlab.envs.kernels)
     def kernel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
-               log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt, vw_meas,
-               diverged):
+               flow_every, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt,
+               vw_meas, diverged):
         for b in prange(eta.shape[0]):
             env = b // n_auvs
             diverged[b] = _one_vehicle(
                 law, cp, cs[b], p, seas[env], eta[b], nu[b], ua[b], ref[b], noise[b], t0[env],
-                dt, n_sub, method, log_eta[b], log_nu[b], log_ua[b], log_vw[b], np.empty(3),
-                vw_meas[b], np.empty(3), depth, grid, log_speed[b], log_alt[b])
+                dt, n_sub, method, flow_every, log_eta[b], log_nu[b], log_ua[b], log_vw[b],
+                np.empty(3), vw_meas[b], np.empty(3), depth, grid, log_speed[b], log_alt[b])
 
     return njit(parallel=True)(kernel), njit(kernel)
 
