@@ -94,7 +94,7 @@ def test_env_kernel_equals_closed_loop_per_environment() -> None:
         ctrl = make_controller("s-surface", batch=4)
         e, n, a = eta.copy(), nu.copy(), ua.copy()
         kern(ctrl.packed(), ctrl.state.data, params.pack(),
-             np.stack([s.packed for s in seas]), n_auvs, e, n, a, ref, noise, t0, 0.05, K, 0, 1,
+             np.stack([s.packed for s in seas]), n_auvs, e, n, a, ref, noise, t0, 0.05, K, 0,
              *logs, *geo, speed, alt, vw_meas, diverged)
         np.testing.assert_array_equal(vw_meas, logs[3][:, -1] + noise[:, -1])
         assert not diverged.any()

@@ -548,12 +548,13 @@ class BatchedCore:
                         0.0, adcp.noise_std, (N, 3))
             return (self.log_vw[:, -1] + noise[:, -1],
                     ~np.logical_and.reduce(np.isfinite(self.eta), axis=1))
-        kern = env_kernels(self.controller.law)[1 if B < SERIAL_BELOW else 0]
+        kern = env_kernels(self.controller.law, self.opts.flow_every)[
+            1 if B < SERIAL_BELOW else 0]
         vw_meas, diverged = np.empty((B, 3)), np.empty(B, dtype=bool)
         kern(self._cp, self.controller.state.data, self._p, self.seas,
              N, self.eta, self.nu, self.ua, ref, noise, t0, self.dt, K, self._method,
-             self.opts.flow_every, self.log_eta, self.log_nu, self.log_ua, self.log_vw,
-             *self._geo, self.log_speed, self.log_alt, vw_meas, diverged)
+             self.log_eta, self.log_nu, self.log_ua, self.log_vw, *self._geo, self.log_speed,
+             self.log_alt, vw_meas, diverged)
         return vw_meas, diverged
 
     def _power(self, hovering: NDArray[np.bool_]) -> tuple[F64, F64]:

@@ -164,12 +164,13 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
 
 
 @functools.cache
-def env_kernels(law):  # type: ignore[no-untyped-def]
-    """The environment sub-step kernels with ``law`` bound in: ``(parallel, serial)``.
+def env_kernels(law, flow_every=1):  # type: ignore[no-untyped-def]
+    """The environment sub-step kernels with ``law`` and ``flow_every`` bound in:
+    ``(parallel, serial)``.
 
     Each kernel is ``kernel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub,
-    method, flow_every, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt,
-    vw_meas, diverged)`` and runs
+    method, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt, vw_meas,
+    diverged)`` and runs
     ``n_sub`` closed-loop sub-steps of every vehicle of every environment, in place
     (``prange`` over vehicles in ``parallel``; ``serial`` is one thread, for small batches):
 
@@ -182,10 +183,6 @@ def env_kernels(law):  # type: ignore[no-untyped-def]
     * ref: (B, N_REF) references held over the sub-steps.
     * noise: (B, n_sub, 3) ADCP noise [m/s] added to the true water velocity.
     * t0: (n_envs,) time of the first sub-step [s]; dt: sub-step [s]; method: 0 Euler, 1 RK4.
-    * flow_every: 1 evaluates the wave field at every sub-step; m > 1 at the call's start and
-      then every m sub-steps where the vehicle is predicted to be m sub-steps on
-      (:func:`_flow_knot`), linearly interpolated in time in between (a last, shorter segment
-      when m does not divide n_sub): 1 + ceil(n_sub / m) evaluations instead of n_sub.
     * log_eta, log_nu: (B, n_sub, 6); log_ua, log_vw: (B, n_sub, 3): the state after each
       sub-step and the NED water velocity the sub-step used (the true flow where flow_every
       is 1, the interpolated flow otherwise).
@@ -197,21 +194,30 @@ def env_kernels(law):  # type: ignore[no-untyped-def]
       noise, what the law saw; the observation reports it) [m/s].
     * diverged: (B,) bool, written: whether the vehicle's pose is no longer finite.
 
+    ``flow_every`` (``EnvOptions.flow_every``): 1 evaluates the wave field at every sub-step;
+    m > 1 at the call's start and then every m sub-steps where the vehicle is predicted to be m
+    sub-steps on (:func:`_flow_knot`), linearly interpolated in time in between (a last, shorter
+    segment when m does not divide n_sub): 1 + ceil(n_sub / m) evaluations instead of n_sub.
+
     The law is bound in, not passed, for the reason of
     :func:`auvlab.control.closed_loop.closed_loop_kernels` (numba types a dispatcher argument
-    on every call); compiled once per law and process, not cached on disk (closures).
+    on every call); compiled once per law, ``flow_every`` and process, not cached on disk
+    (closures). ``flow_every`` is a constant of the closure, so that with 1 the compiler drops
+    the interpolation and the loop is the exact one (as an argument it cost ~4.5% of
+    ``auvlab bench ab``'s ``env-kernel``).
     """
+    m = int(flow_every)
 
     # one body compiled twice (prange is range where parallel is off); safe only because these
     # closures are not cached on disk (see _sonar_parallel in auvlab.envs.kernels)
     def kernel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
-               flow_every, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt,
-               vw_meas, diverged):
+               log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt, vw_meas,
+               diverged):
         for b in prange(eta.shape[0]):
             env = b // n_auvs
             diverged[b] = _one_vehicle(
                 law, cp, cs[b], p, seas[env], eta[b], nu[b], ua[b], ref[b], noise[b], t0[env],
-                dt, n_sub, method, flow_every, log_eta[b], log_nu[b], log_ua[b], log_vw[b],
+                dt, n_sub, method, m, log_eta[b], log_nu[b], log_ua[b], log_vw[b],
                 np.empty(3), vw_meas[b], np.empty(3), depth, grid, log_speed[b], log_alt[b])
 
     return njit(parallel=True)(kernel), njit(kernel)
