@@ -34,6 +34,28 @@ def test_flow_every_four_stays_within_millimetres_per_second(sea: str) -> None:
     assert e2["rms"] < e4["rms"] / 2.5
 
 
+def test_flow_every_segments_that_do_not_divide_the_sub_steps() -> None:
+    """m = 3 over 20 sub-steps ends on a 2-sub-step segment (measured in VES: RMS 0.37 mm/s,
+    largest 1.37; weights j/m instead of j/seg gave a largest error of 13 mm/s). From m = n_sub
+    on, one segment spans the RL step, so every such m gives the same bits."""
+    e3 = flow_error(3, n_envs=8, steps=20, sea="ves")
+    assert 0.0 < e3["rms"] < 2e-3 and e3["max"] < 5e-3
+
+    def rollout(m: int) -> list[np.ndarray]:
+        env = DataCollectionVectorEnv(num_envs=2, sea="ves", flow_every=m,
+                                      task={"control_step_s": 0.2})  # 5 sub-steps
+        out = [env.reset(seed=3)[0]]
+        rng = np.random.default_rng(1)
+        for _ in range(4):
+            out.append(env.step(rng.uniform(-1, 1, env.action_space.shape))[0])
+        out.append(env.core.log_vw.copy())
+        return out
+
+    five, ten = rollout(5), rollout(10)
+    assert all(np.array_equal(x, y) for x, y in zip(five, ten, strict=True))
+    assert not np.array_equal(five[-1], rollout(1)[-1])
+
+
 def test_flow_every_is_seeded_and_changes_the_episode() -> None:
     def run(m: int) -> list[np.ndarray]:
         env = DataCollectionVectorEnv(num_envs=2, sea="es", flow_every=m)

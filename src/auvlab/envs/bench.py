@@ -36,19 +36,27 @@ def _rate(step: Any, actions: np.ndarray, seconds: float, per_step: int) -> floa
 
 
 def flow_error(flow_every: int, n_envs: int = 8, steps: int = 30, sea: str = "es",
-               seed: int = 0) -> dict[str, float]:
+               seed: int = 0, n_auvs: int = 2, **options: Any) -> dict[str, float]:
     """The error of the flow the vehicles used, against the flow where and when they were.
 
-    Steps a data-collection core (2 AUVs, random actions) with ``flow_every`` and compares the
-    NED water velocity of each vehicle sub-step (``log_vw``) with the wave field evaluated
+    Steps a data-collection core (random actions, no resets) with ``flow_every`` and compares
+    the NED water velocity of each vehicle sub-step (``log_vw``) with the wave field evaluated
     exactly at that sub-step's start pose and time.
+
+    Args:
+        flow_every: the option under test (1 gives exactly 0).
+        n_envs, steps: environments and RL steps measured.
+        sea: sea preset; seed: the environments' and the actions' seed.
+        n_auvs: AUVs per environment.
+        **options: further environment options (e.g. ``task={"control_step_s": 0.2}``).
 
     Returns:
         ``rms`` and ``max`` of the error's norm, and ``flow_rms`` of the flow's norm [m/s].
     """
     from auvlab.sim.sea.kernels import water_velocity_batch
 
-    venv = DataCollectionVectorEnv(num_envs=n_envs, sea=sea, n_auvs=2, flow_every=flow_every)
+    venv = DataCollectionVectorEnv(num_envs=n_envs, sea=sea, n_auvs=n_auvs,
+                                   flow_every=flow_every, **options)
     venv.reset(seed=seed)
     core, rng = venv.core, np.random.default_rng(seed)
     N, K, dt = core.n_auvs, core.n_sub, core.dt
@@ -101,7 +109,8 @@ def bench_env(quick: bool = False, n_auvs: int = 2, sea: str = "es") -> list[dic
              "rl_steps_per_s": rate, "x_exact": x_exact, "flow_error_rms_mps": None,
              "flow_error_max_mps": None}
         if every > 1:  # the error is the sea's and the paths', measured on a smaller batch
-            e = flow_error(every, n_envs=4 if quick else 16, steps=10 if quick else 30, sea=sea)
+            e = flow_error(every, n_envs=4 if quick else 16, steps=10 if quick else 30, sea=sea,
+                           n_auvs=n_auvs)
             r["flow_error_rms_mps"], r["flow_error_max_mps"] = e["rms"], e["max"]
         return r
 

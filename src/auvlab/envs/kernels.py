@@ -131,13 +131,13 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
         if m == 1:
             vn, ve, vd = water_velocity_point(sea, e[0], e[1], e[2], t, work)
         else:
-            i = k % m
-            if i == 0:
+            j = k % m  # sub-step within the segment
+            if j == 0:
                 wn0, we0, wd0 = wn1, we1, wd1
                 seg = min(m, n_sub - k)
                 wn1, we1, wd1 = _flow_knot(sea, e, v, c1, s1, c2, s2, c3, s3, t, seg * dt,
                                            work)
-            f = i / seg
+            f = j / seg
             vn = wn0 + (wn1 - wn0) * f
             ve = we0 + (we1 - we0) * f
             vd = wd0 + (wd1 - wd0) * f
@@ -163,7 +163,6 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
     return not finite
 
 
-@functools.cache
 def env_kernels(law, flow_every=1):  # type: ignore[no-untyped-def]
     """The environment sub-step kernels with ``law`` and ``flow_every`` bound in:
     ``(parallel, serial)``.
@@ -206,7 +205,11 @@ def env_kernels(law, flow_every=1):  # type: ignore[no-untyped-def]
     the interpolation and the loop is the exact one (as an argument it cost ~4.5% of
     ``auvlab bench ab``'s ``env-kernel``).
     """
-    m = int(flow_every)
+    return _env_kernels(law, int(flow_every))
+
+
+@functools.cache
+def _env_kernels(law, m):  # type: ignore[no-untyped-def]
 
     # one body compiled twice (prange is range where parallel is off); safe only because these
     # closures are not cached on disk (see _sonar_parallel in auvlab.envs.kernels)
