@@ -59,7 +59,7 @@ from auvlab.control.base import (
 from auvlab.control.ideal import ideal_substep
 from auvlab.envs.draws import poisson_row, standard_normal_row, valid_means
 from auvlab.sim.sea.kernels import water_velocity_point, wave_work
-from auvlab.sim.vehicle.kernels import attitude_trig, substep_trig
+from auvlab.sim.vehicle.kernels import attitude_trig, body_to_ned_trig, substep_trig
 from auvlab.tasks.kernels import data_collection_step
 
 __all__ = [
@@ -103,10 +103,7 @@ def _flow_knot(sea, e, v, c1, s1, c2, s2, c3, s3, t, h, work):  # type: ignore[n
     (Fossen 2021 Eq. 2.18), given cos/sin of the attitude (phi, theta, psi). With the flow at
     the previous knot, this brackets the ``m`` sub-steps of ``EnvOptions.flow_every``.
     """
-    u, vv, w = v[0], v[1], v[2]
-    xd = c3 * c2 * u + (-s3 * c1 + c3 * s2 * s1) * vv + (s3 * s1 + c3 * c1 * s2) * w
-    yd = s3 * c2 * u + (c3 * c1 + s1 * s2 * s3) * vv + (-c3 * s1 + s2 * s3 * c1) * w
-    zd = -s2 * u + c2 * s1 * vv + c2 * c1 * w
+    xd, yd, zd = body_to_ned_trig(c1, s1, c2, s2, c3, s3, v[0], v[1], v[2])
     return water_velocity_point(sea, e[0] + h * xd, e[1] + h * yd, e[2] + h * zd, t + h, work)
 
 
@@ -388,12 +385,7 @@ def _sonar_vehicle(b, eta, beams, depth, x0, y0, dx, dy, centers, radii, max_ran
     n_todo = 0
     for n in range(n_b):
         bx, by, bz = beams[n, 0], beams[n, 1], beams[n, 2]
-        # R = Rz(psi) Ry(theta) Rx(phi) (Fossen 2021 Eq. 2.18), body -> NED
-        dxr = (cps * cth * bx + (-sps * cph + cps * sth * sph) * by
-               + (sps * sph + cps * cph * sth) * bz)
-        dyr = (sps * cth * bx + (cps * cph + sph * sth * sps) * by
-               + (-cps * sph + sth * sps * cph) * bz)
-        dzr = -sth * bx + cth * sph * by + cth * cph * bz
+        dxr, dyr, dzr = body_to_ned_trig(cph, sph, cth, sth, cps, sps, bx, by, bz)
         work[0, n], work[1, n], work[2, n] = dxr, dyr, dzr
         # clearance lost per sample, at most
         rate = (dzr + slope * math.sqrt(dxr * dxr + dyr * dyr)) * step

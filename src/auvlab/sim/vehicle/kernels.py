@@ -44,8 +44,8 @@ from numba import njit, prange
 
 from auvlab.sim.vehicle.params import PACKED_INDEX as _I
 
-__all__ = ["rates", "kinematics", "surface_fraction", "attitude_trig", "substep", "substep_trig",
-           "step_batch", "step_batch_serial", "EULER", "RK4"]
+__all__ = ["rates", "kinematics", "surface_fraction", "attitude_trig", "body_to_ned_trig",
+           "substep", "substep_trig", "step_batch", "step_batch_serial", "EULER", "RK4"]
 
 #: ``method`` codes of :func:`substep` and :func:`step_batch`.
 EULER = 0
@@ -346,14 +346,23 @@ def kinematics(phi: float, theta: float, psi: float, u: float, v: float, w: floa
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def body_to_ned_trig(cphi: float, sphi: float, cth: float, sth: float, cpsi: float,
+                     spsi: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """R(Theta) (x, y, z): a body-frame vector in NED, R = Rz(psi) Ry(theta) Rx(phi) = J_1
+    (Fossen 2021 Eq. 2.18), from cos/sin of (phi, theta, psi). One operation order for the
+    kinematics, the sonar's beams and the flow's knots."""
+    return (cpsi * cth * x + (-spsi * cphi + cpsi * sth * sphi) * y
+            + (spsi * sphi + cpsi * cphi * sth) * z,
+            spsi * cth * x + (cpsi * cphi + sphi * sth * spsi) * y
+            + (-cpsi * sphi + sth * spsi * cphi) * z,
+            -sth * x + cth * sphi * y + cth * cphi * z)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _kin_t(cphi: float, sphi: float, cth: float, sth: float, cpsi: float, spsi: float,
            u: float, v: float, w: float, pr: float, q: float, r: float
            ) -> tuple[float, float, float, float, float, float]:
-    xd = cpsi * cth * u + (-spsi * cphi + cpsi * sth * sphi) * v + (
-        spsi * sphi + cpsi * cphi * sth) * w
-    yd = spsi * cth * u + (cpsi * cphi + sphi * sth * spsi) * v + (
-        -cpsi * sphi + sth * spsi * cphi) * w
-    zd = -sth * u + cth * sphi * v + cth * cphi * w
+    xd, yd, zd = body_to_ned_trig(cphi, sphi, cth, sth, cpsi, spsi, u, v, w)
     qr = sphi * q + cphi * r
     phid = pr + sth / cth * qr
     thd = cphi * q - sphi * r
