@@ -28,6 +28,17 @@ import numpy as np
 from numba import njit
 
 from auvlab import timing
+from auvlab.control.s_surface import (
+    LANES,
+    LX_ETA,
+    LX_NU,
+    LX_REF,
+    LX_UA,
+    LX_VW,
+    N_CS,
+    N_LX,
+    lanes_scratch,
+)
 from auvlab.sim.sea.kernels import water_velocity_point, wave_work
 
 __all__ = [
@@ -329,12 +340,45 @@ def _law_loop(law, cp, cs, eta, nu, ua, ref, vw, dt, out, n_rep):  # type: ignor
             law(cp, c, e, v, a, r, w, dt, o)
 
 
+@njit
+def _lanes_loop(lanes, cp, cs, eta, nu, ua, ref, vw, dt, out, n_rep):  # type: ignore[no-untyped-def]
+    # the S-surface law over lanes as the env kernel calls it (auvlab.envs.kernels): per chunk
+    # of LANES vehicles the state and references into the lanes once, then every sub-step the
+    # pose, velocity, actuators and ADCP reading in, the law, the commands out
+    L = LANES
+    X, S, U, R = np.empty(N_LX * L), np.empty(N_CS * L), np.empty(3 * L), lanes_scratch()
+    for lo in range(0, eta.shape[0], L):
+        for j in range(L):
+            for k in range(N_CS):
+                S[k * L + j] = cs[lo + j, k]
+            for k in range(ref.shape[1]):
+                X[(LX_REF + k) * L + j] = ref[lo + j, k]
+        for _ in range(n_rep):
+            for j in range(L):
+                b = lo + j
+                for k in range(6):
+                    X[(LX_ETA + k) * L + j] = eta[b, k]
+                    X[(LX_NU + k) * L + j] = nu[b, k]
+                for k in range(3):
+                    X[(LX_UA + k) * L + j] = ua[b, k]
+                    X[(LX_VW + k) * L + j] = vw[b, k]
+            lanes(cp, X, S, U, dt, L, R)
+            for j in range(L):
+                for k in range(3):
+                    out[lo + j, k] = U[k * L + j]
+        for j in range(L):
+            for k in range(N_CS):
+                cs[lo + j, k] = S[k * L + j]
+
+
 @sim_case("controller_cost")
 def _controller_cost(s: BenchSettings) -> list[dict[str, Any]]:
     """One thread, batch of 1024: a control-law call against a vehicle sub-step.
 
     ``controller_law_*`` records time the controller's per-vehicle law alone (held pose, so they
-    measure the law's arithmetic); the ``dynamics_serial`` record is the vehicle sub-step alone
+    measure the law's arithmetic), ``controller_lanes_s-surface`` the S-surface law over lanes of
+    16 vehicles as the environment kernels run it (the inputs copied into the lanes every call,
+    the commands out; the same bits); the ``dynamics_serial`` record is the vehicle sub-step alone
     on one thread, for the same batch and pose. Roll and pitch are drawn away from 0 (libm's sin
     and cos have a fast path at 0 that would flatter both), the timing windows of all four are
     interleaved (:func:`best_rates`), and ``cost_vs_dynamics`` is the law's time per call over
@@ -358,6 +402,9 @@ def _controller_cost(s: BenchSettings) -> list[dict[str, Any]]:
         cmd = np.empty((batch, 3))
         fns[f"controller_law_{name}"] = lambda c=ctrl, o=cmd: _law_loop(
             c.law, c._cp, c.state.data, eta, nu, ua, ref, vw, 0.05, o, n_rep)
+        if ctrl.lanes is not None:  # the law over lanes, as the env kernels run it
+            fns[f"controller_lanes_{name}"] = lambda c=ctrl, o=cmd: _lanes_loop(
+                c.lanes, c._cp, c.state.data, eta, nu, ua, ref, vw, 0.05, o, n_rep)
     rates = best_rates(fns, batch * n_rep, s, rounds=1 if s.quick else 3)
     dyn = rates["dynamics_serial"]
     return [record(case, batch=batch, backend="numba", vehicle_substeps_per_s=rate, threads=1,

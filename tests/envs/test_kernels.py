@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from auvlab.control import base as cb
+from auvlab.control import pack_reference
 from auvlab.control.closed_loop import run_closed_loop
 from auvlab.control.registry import make_controller
-from auvlab.envs.kernels import env_kernels, sonar_ranges
+from auvlab.envs.kernels import env_kernels, lane_scratch, sonar_ranges
 from auvlab.sim.sea.states import build_sea, sea_preset
 from auvlab.sim.sensors.sonar import Sonar, SonarConfig
 from auvlab.sim.terrain import (
@@ -93,9 +95,10 @@ def test_env_kernel_equals_closed_loop_per_environment() -> None:
     for kern in env_kernels(make_controller("s-surface").law):
         ctrl = make_controller("s-surface", batch=4)
         e, n, a = eta.copy(), nu.copy(), ua.copy()
-        kern(ctrl.packed(), ctrl.state.data, params.pack(),
-             np.stack([s.packed for s in seas]), n_auvs, e, n, a, ref, noise, t0, 0.05, K, 0,
-             *logs, *geo, speed, alt, vw_meas, diverged)
+        packed = np.stack([s.packed for s in seas])
+        kern(ctrl.packed(), ctrl.state.data, params.pack(), packed, n_auvs, e, n, a, ref, noise,
+             t0, 0.05, K, 0, *logs, *geo, speed, alt, vw_meas, diverged,
+             lane_scratch(4, packed))
         np.testing.assert_array_equal(vw_meas, logs[3][:, -1] + noise[:, -1])
         assert not diverged.any()
         np.testing.assert_allclose(alt, bathy.depth_at(logs[0][..., :2]) - logs[0][..., 2],
@@ -116,6 +119,58 @@ def test_env_kernel_equals_closed_loop_per_environment() -> None:
                                     noise=noise[rows])
             np.testing.assert_allclose(e[rows], st.eta, rtol=0, atol=1e-12)
             np.testing.assert_allclose(n[rows], st.nu, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("flow_every", [1, 3])
+def test_lane_kernel_is_the_per_vehicle_kernel_bit_for_bit(flow_every: int) -> None:
+    """The S-surface env kernel over lanes (``lanes=s_surface_lanes``) gives every state, log,
+    controller-state and flag bit of the per-vehicle kernel: 3 environments of 13 AUVs (chunks
+    of 16 and a partial one), depth-mode and heading-mode vehicles, a far heading, both
+    threaded and one-thread kernels."""
+    from auvlab.control.s_surface import s_surface_lanes
+
+    params = Remus100Params.from_config()
+    seas = [build_sea(sea_preset("ves"), 30.0, np.random.default_rng(s)) for s in (4, 5, 6)]
+    packed = np.stack([s.packed for s in seas])
+    n_auvs, K, B = 13, 20, 39
+    rng = np.random.default_rng(8)
+    eta = np.zeros((B, 6))
+    eta[:, :2] = rng.uniform(20.0, 180.0, (B, 2))
+    eta[:, 2] = rng.uniform(5.0, 40.0, B)
+    eta[:, 3:5] = rng.uniform(-0.2, 0.2, (B, 2))
+    eta[:, 5] = rng.uniform(-3.0, 3.0, B)
+    eta[7, 5] = 2e6  # beyond the lanes' heading bound: the scalar law
+    nu = np.zeros((B, 6))
+    nu[:, 0] = rng.uniform(0.5, 2.0, B)
+    ua = np.zeros((B, 3))
+    ua[:, 2] = rng.uniform(0.0, 1500.0, B)
+    ref = pack_reference(B, rng.uniform(0.0, 1500.0, B), theta=rng.uniform(-0.3, 0.3, B),
+                         psi_dot=rng.uniform(-0.2, 0.2, B))
+    ref[::5, cb.REF_DEPTH_MODE], ref[::5, cb.REF_Z] = 1.0, 25.0
+    ref[1::4, cb.REF_HEADING_MODE], ref[1::4, cb.REF_PSI] = 1.0, 1.0
+    noise = rng.normal(0.0, 0.02, (B, K, 3))
+    t0 = np.array([3.0, 40.0, 700.0])
+    bathy = make_bathymetry(TerrainConfig())
+    geo = (bathy.depth, np.array([bathy.x0, bathy.y0, bathy.dx, bathy.dy]))
+    law = make_controller("s-surface").law
+    results = []
+    for lanes in (None, s_surface_lanes):
+        for kern in env_kernels(law, flow_every, lanes):
+            ctrl = make_controller("s-surface", batch=B)
+            e, n, a = eta.copy(), nu.copy(), ua.copy()
+            out = [np.zeros((B, K, 6)), np.zeros((B, K, 6)), np.zeros((B, K, 3)),
+                   np.zeros((B, K, 3))]
+            speed, alt, vw_meas = np.zeros((B, K)), np.zeros((B, K)), np.zeros((B, 3))
+            diverged = np.ones(B, dtype=bool)
+            for _ in range(2):  # a second RL step: the lanes' state carried over
+                kern(ctrl.packed(), ctrl.state.data, params.pack(), packed, n_auvs, e, n, a,
+                     ref, noise, t0, 0.05, K, 0, *out, *geo, speed, alt, vw_meas, diverged,
+                     lane_scratch(B, packed))
+            results.append([e, n, a, *out, speed, alt, vw_meas, diverged, ctrl.state.data])
+    for other in results[1:]:
+        for x, y in zip(results[0], other, strict=True):
+            assert x.tobytes() == y.tobytes()
+    assert not results[0][-2].any()
 
 
 @pytest.mark.parametrize("cls", ["data-collection", "target-tracking"])

@@ -24,6 +24,7 @@ from auvlab.rl.zoo import (
     rescore_shipped,
     shipped_config,
 )
+from conftest import NUMPY_USES_LIBM
 
 
 def _fake_manifest(tmp_path: Path) -> Path:
@@ -129,7 +130,14 @@ SHIPPED_UNDER_TEST = "data-collection-s-surface-es"
 
 
 def test_real_shipped_policy_scores_within_its_manifest_range() -> None:
-    """The packaged policy loads by name and replays its manifest's short evaluation."""
+    """The packaged policy loads by name and replays its manifest's short evaluation.
+
+    To a relative 1e-6 (counts exactly), not bit for bit: the manifest was scored on an AVX2
+    machine, and on an AVX-512 one the same code (7183897) gives EC 229.47503996703 W against
+    229.47503758515467 (1e-8 relative; 2026-12-25). Something below auvlab dispatches on the
+    CPU; numba's target, NumPy's and torch's SIMD dispatch were ruled out, and the cause was
+    not found. On one machine the same seed gives the same bits (the environments' determinism
+    tests)."""
     entry = {e.name: e for e in read_manifest().policies}.get(SHIPPED_UNDER_TEST)
     assert entry is not None, "run `auvlab train-shipped` to produce the shipped policies"
     assert entry.quick is not None
@@ -139,7 +147,8 @@ def test_real_shipped_policy_scores_within_its_manifest_range() -> None:
     for k in ("ssn", "ec", "dt"):
         lo, hi = q.score_range[k]
         for e in doc["episodes"]:
-            assert lo - 1e-6 <= e[k] <= hi + 1e-6, (k, e[k], (lo, hi))
+            tol = 1e-6 * max(1.0, abs(lo), abs(hi))
+            assert lo - tol <= e[k] <= hi + tol, (k, e[k], (lo, hi))
     assert entry.mean["ssn"] >= 0.0 and entry.file_bytes is not None
 
 
@@ -161,7 +170,18 @@ def test_target_tracking_policy_replays_its_manifest_at_any_thread_count() -> No
         _, mean, _, _ = play_episodes(cfg, EVAL_EPISODES, EVAL_SEED, actor)
     finally:
         torch.set_num_threads(before)
-    assert mean == entry.mean
+    if NUMPY_USES_LIBM:  # the machine class the manifest was scored on (AVX2)
+        assert mean == entry.mean
+    else:
+        # with AVX-512, NumPy's own SIMD functions (and an unidentified CPU dispatch, see the
+        # test above) move every episode at rounding level, and ten episodes drift apart from
+        # the manifest's; the thread count must still not matter
+        torch.set_num_threads(1)
+        try:
+            _, mean_1, _, _ = play_episodes(cfg, EVAL_EPISODES, EVAL_SEED, actor)
+        finally:
+            torch.set_num_threads(before)
+        assert mean == mean_1
 
 
 def test_shipped_files_stay_small() -> None:

@@ -10,7 +10,7 @@ from auvlab.errors import ConfigError
 from auvlab.tasks import data_collection as dc
 from auvlab.tasks.kernels import TERM_NAMES
 from auvlab.tasks.metrics import CommonMetrics
-from conftest import NUMPY_USES_LIBM, assert_libm_bits
+from conftest import NUMPY_SIMD_MAXULP, NUMPY_USES_LIBM, assert_libm_bits
 
 
 class _Arrivals:
@@ -109,7 +109,7 @@ def _check(fast: dict[str, np.ndarray], ref: dict[str, np.ndarray], nan: bool) -
         b = fast[k]
         assert a.dtype == b.dtype and a.shape == b.shape, k
         if k == "event_link_rate_bps" and not NUMPY_USES_LIBM:
-            np.testing.assert_array_max_ulp(a, b, maxulp=1)
+            np.testing.assert_array_max_ulp(a, b, maxulp=NUMPY_SIMD_MAXULP)
         elif nan:  # NaN where numpy has NaN (the sign bit of a NaN may differ)
             np.testing.assert_array_equal(a, b, err_msg=k)
         else:

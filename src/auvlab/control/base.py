@@ -40,6 +40,7 @@ from pydantic import Field
 
 from auvlab.config import StrictModel
 from auvlab.errors import ConfigError
+from auvlab.sim.polytrig import fma
 
 __all__ = [
     "N_REF",
@@ -221,6 +222,8 @@ class LawController:
     name: ClassVar[str]
     n_state: ClassVar[int]
     law: ClassVar[Any]
+    #: the law over lanes of vehicles, where one exists (the env kernels use it; bit for bit)
+    lanes: ClassVar[Any] = None
     config_type: ClassVar[type[StrictModel]]
 
     def __init__(self, config: StrictModel | None = None, batch: int = 1, **gains: Any) -> None:
@@ -399,7 +402,7 @@ _TWO_PI = 2.0 * math.pi
 
 
 @njit(cache=True, inline="always")
-def wrap_angle(a: float) -> float:
+def wrap_angle(a: float, lanes: bool = False) -> float:
     """Smallest signed angle, Fossen (2021) ``ssa``: maps a [rad] to [-pi, pi).
 
     Equal bit for bit to ``(a + pi) % (2 pi) - pi``, only cheaper. Python's (and numba's) float
@@ -407,14 +410,37 @@ def wrap_angle(a: float) -> float:
     0 <= x < 2pi that is x itself, for -2pi < x < 0 it is x + 2pi. Those two cases, every angle
     difference the laws form, are computed directly; numba's ``%`` is an out-of-line fmod call
     that cost ~9 ns of a ~10 ns wrap, several wraps a control step. Anything else (|a| > 3pi, the
-    boundaries, NaN, inf) takes the general ``%``.
+    boundaries, NaN, inf) takes the general ``%``; with ``lanes`` (a constant: in a loop LLVM
+    vectorises, where the fmod call would run for every lane) :func:`mod_two_pi`, the same bits
+    for |a| below ~1e15.
     """
     x = a + math.pi
     if 0.0 <= x < _TWO_PI:
         return x - math.pi
     if -_TWO_PI < x < 0.0:
         return (x + _TWO_PI) - math.pi
-    return x % _TWO_PI - math.pi
+    return (mod_two_pi(x) if lanes else x % _TWO_PI) - math.pi
+
+
+@njit(cache=True, inline="always")
+def mod_two_pi(x: float) -> float:
+    """numba's float ``x % (2 pi)`` bit for bit for |x| < 2^50 (and NaN for inf and NaN),
+    without the fmod call: vectorisable.
+
+    fmod(x, y) = x - q y for the integer q = trunc(x / y) is exact (representable), and one FMA
+    computes it with one rounding, so exactly; ``x / y`` rounded may make q one too large or
+    too small, which the comparisons undo (adding or removing y is exact there too). Then
+    Python's sign rule: a negative remainder gets y added, a zero one is +0.0.
+    """
+    q = np.trunc(x / _TWO_PI)
+    r = fma(-q, _TWO_PI, x)
+    if x >= 0.0:
+        r = r + _TWO_PI if r < 0.0 else (r - _TWO_PI if r >= _TWO_PI else r)
+    else:
+        r = r - _TWO_PI if r > 0.0 else (r + _TWO_PI if r <= -_TWO_PI else r)
+    if r == 0.0:
+        return 0.0
+    return r + _TWO_PI if r < 0.0 else r
 
 
 @njit(cache=True, inline="always")
@@ -543,7 +569,7 @@ def rate_limit(x: float, target: float, rate: float, dt: float) -> float:
 
 @njit(cache=True, inline="always")
 def integrate_heading(
-    psi_d: float, psi: float, rate: float, e_max: float, dt: float
+    psi_d: float, psi: float, rate: float, e_max: float, dt: float, lanes: bool = False
 ) -> tuple[float, float]:
     """One step of a heading reference integrated from a rate, kept near the vehicle.
 
@@ -554,12 +580,13 @@ def integrate_heading(
     Args:
         psi_d: heading reference before the step [rad]. psi: vehicle heading [rad].
         rate: reference rate [rad/s]. e_max: bound on |psi_d - psi| [rad]. dt: step [s].
+        lanes: see :func:`wrap_angle`.
 
     Returns:
         ``(e, psi_d_next)``: the bounded error [rad] and the next reference, wrapped [rad].
     """
-    e = clip(wrap_angle(psi_d - psi), -e_max, e_max)
-    return e, wrap_angle(psi + e + dt * rate)
+    e = clip(wrap_angle(psi_d - psi, lanes), -e_max, e_max)
+    return e, wrap_angle(psi + e + dt * rate, lanes)
 
 
 @njit(cache=True, inline="always")

@@ -51,6 +51,7 @@ from pydantic import Field
 
 from auvlab.config import StrictModel
 from auvlab.control.base import (
+    N_REF,
     REF_DEPTH_MODE,
     REF_HEADING_MODE,
     REF_N,
@@ -81,6 +82,11 @@ __all__ = [
     "SSurface",
     "s_surface",
     "s_surface_law",
+    "s_surface_lanes",
+    "LANES",
+    "N_LX",
+    "N_LANE_ROW",
+    "lanes_scratch",
 ]
 
 
@@ -211,6 +217,147 @@ def s_surface(zeta1: float, zeta2: float, e: float, e_dot: float) -> float:
 # * the pitch mode's sin(theta_d) is memoised in the state row, keyed bit for bit
 #   (``base.same_float``): the reference is held over an RL step's sub-steps, so the polynomial
 #   runs once per RL step (0.65x -> 0.61x a sub-step on 2026-12-18).
+# * the environment kernels run the law over lanes of LANES vehicles (s_surface_lanes), which
+#   LLVM vectorises (8 float64 lanes on AVX-512): ~0.3x a sub-step, the same bits
+#   (docs/performance-log.md, 2026-12-25).
+@njit(cache=True, inline="always")
+def _gains(cp):  # type: ignore[no-untyped-def]
+    """The packed gains as a tuple, in ``CP_*`` order: read once, before the vehicles' loop of
+    :func:`_law_core` (every lane shares them)."""
+    return (cp[CP_Z1Y], cp[CP_Z2Y], cp[CP_IESY], cp[CP_IEDSY], cp[CP_Z1P], cp[CP_Z2P],
+            cp[CP_IESP], cp[CP_IEDSP], cp[CP_RMAX], cp[CP_ITPSI], cp[CP_EPSIMAX], cp[CP_ITF],
+            cp[CP_LA], cp[CP_THMAX], cp[CP_FF], cp[CP_DU], cp[CP_DMAX], cp[CP_NMAX],
+            cp[CP_NRATE], cp[CP_QFIN], cp[CP_IRUD], cp[CP_ISTERN], cp[CP_BG], cp[CP_NR],
+            cp[CP_NRR], cp[CP_UMIN], cp[CP_CFULL], cp[CP_ITADCP], cp[CP_NRU], cp[CP_STHMAX])
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _law_core(g, cs, c0, eta, e0, nu, n0, ua, a0, ref, r0, vw_meas, w0, out, o0, st, n,  # type: ignore[no-untyped-def]
+              lanes, dt):
+    """The S-surface control step of ``n`` vehicles (gains ``g = _gains(cp)``), on arrays
+    addressed as ``A[A0 + i + k * st]`` (element k of logical array A for vehicle i):
+    :func:`s_surface_law` (n = 1, every base 0, stride 1) and :func:`_lanes_body` (structure of
+    arrays, stride :data:`LANES`) inline this one body, so both compile the same arithmetic.
+
+    ``lanes`` (a constant) shapes the loop for vectorisation, with the scalar law's bits for
+    every lane not in depth mode and with |psi|, |psi_ref| below ~1e15: the filter constants'
+    exp is computed once before the loop (every lane has the same argument), the angle wraps
+    take :func:`~auvlab.control.base.mod_two_pi` instead of the fmod call, and the depth branch
+    skips its asin (:func:`s_surface_lanes` runs such lanes through the scalar law).
+    """
+    # ---- read: gains, inputs and state into locals, before any branch ----
+    (z1y, z2y, iesy, iedsy, z1p, z2p, iesp, iedsp, r_max, itpsi, e_psi_max, itf, la, th_max, ff,
+     du, d_max, n_max, n_rate, q_fin, irud, istern, bg, n_r, n_rr, u_min, c_full, itadcp, n_ru,
+     s_max) = g
+    exp_adcp = math.exp(-dt * itadcp) if lanes else 0.0
+    exp_tf = math.exp(-dt * itf) if lanes else 0.0
+    i = 0
+    while i < n:
+        ei, ni, ri = e0 + i, n0 + i, r0 + i
+        z, phi, theta, psi = eta[ei + 2 * st], eta[ei + 3 * st], eta[ei + 4 * st], eta[ei + 5 * st]
+        u, v, w, q, r = nu[ni], nu[ni + st], nu[ni + 2 * st], nu[ni + 4 * st], nu[ni + 5 * st]
+        n_actual = ua[a0 + i + 2 * st]
+        ref_theta, ref_psi_dot = ref[ri + REF_THETA * st], ref[ri + REF_PSI_DOT * st]
+        ref_n, ref_z, ref_psi = ref[ri + REF_N * st], ref[ri + REF_Z * st], ref[ri + REF_PSI * st]
+        ref_z_dot = ref[ri + REF_Z_DOT * st]
+        depth_mode = ref[ri + REF_DEPTH_MODE * st] > 0.5
+        heading_mode = ref[ri + REF_HEADING_MODE * st] > 0.5
+        vw_n, vw_e, vw_d = vw_meas[w0 + i], vw_meas[w0 + i + st], vw_meas[w0 + i + 2 * st]
+        init, psi_d = cs[c0 + i + CS_INIT * st], cs[c0 + i + CS_PSI_D * st]
+        th_x, n_c = cs[c0 + i + CS_TH_X * st], cs[c0 + i + CS_N * st]
+        vn, ve, vd = cs[c0 + i + CS_VN * st], cs[c0 + i + CS_VE * st], cs[c0 + i + CS_VD * st]
+        x_adcp, e_adcp = cs[c0 + i + CS_X_ADCP * st], cs[c0 + i + CS_E_ADCP * st]
+        x_tf, e_tf = cs[c0 + i + CS_X_TF * st], cs[c0 + i + CS_E_TF * st]
+        th_key, th_sin = cs[c0 + i + CS_TH_KEY * st], cs[c0 + i + CS_TH_SIN * st]
+        if init == 0.0:
+            init = 1.0
+            psi_d = psi
+            th_x = theta if depth_mode else clip(ref_theta, -th_max, th_max)
+            n_c = n_actual
+            vn, ve, vd = vw_n, vw_e, vw_d
+            th_key = math.nan  # no memoised sin(theta_d) yet
+        # attitude trigonometry once (current rotation, Euler rates, depth rate of the current)
+        sphi, cphi = sincos_poly(phi)
+        sth, cth = sincos_poly(theta)
+        # current in body axes (Fossen 2021 Eq. 10.7), only if Delta-u may use the ADCP; the ADCP
+        # reading is low-pass filtered first (exact first-order discretisation)
+        uc = vc = wc = 0.0
+        if du > 0.5:
+            x = -dt * itadcp
+            if exp_stale(x, x_adcp, e_adcp):
+                x_adcp, e_adcp = x, exp_adcp if lanes else math.exp(x)
+                # here, not at the end: exp_stale
+                cs[c0 + i + CS_X_ADCP * st], cs[c0 + i + CS_E_ADCP * st] = x_adcp, e_adcp
+            a = 1.0 - e_adcp
+            vn += a * (vw_n - vn)
+            ve += a * (vw_e - ve)
+            vd += a * (vw_d - vd)
+            spsi, cpsi = sincos_poly(psi)
+            uc, vc, wc = water_in_body_trig(cphi, sphi, cth, sth, cpsi, spsi, vn, ve, vd,
+                                            c_full > 0.5)
+        ur, vr, wr = u - uc, v - vc, w - wc
+        umin2 = u_min * u_min
+        uh2 = ur * ur + vr * vr  # horizontal relative speed squared (reused by u_h and U_r)
+        q_h = q_fin * max(uh2, umin2)
+        q_v = q_fin * max(ur * ur + wr * wr, umin2)
+        theta_dot, psi_dot = euler_rates_trig(cphi, sphi, cth, q, r)
+
+        # ---- yaw channel: heading reference psi_d integrated from the rate reference ----
+        if heading_mode:
+            r_d = clip(ref_psi_dot + wrap_angle(ref_psi - psi_d, lanes) * itpsi, -r_max, r_max)
+        else:
+            r_d = clip(ref_psi_dot, -r_max, r_max)
+        e_psi, psi_d = integrate_heading(psi_d, psi, r_d, e_psi_max, dt, lanes)
+        u_yaw = s_surface(z1y, z2y, e_psi * iesy, (r_d - psi_dot) * iedsy)
+        if ff > 0.5:
+            u_h = math.sqrt(max(uh2, umin2))
+            n_need = (n_r + n_ru * u_h) * r_d + n_rr * r_d * abs(r_d)
+            u_yaw += n_need * irud / q_h
+        rudder = d_max * clip(u_yaw, -1.0, 1.0)
+
+        # ---- pitch channel (depth outer loop in depth mode) ----
+        if depth_mode:
+            iu_r = 1.0 / math.sqrt(max(uh2 + wr * wr, umin2))  # 1 / U_r
+            e_z = ref_z - z
+            s_gamma = ref_z_dot * iu_r + e_z / math.sqrt(e_z * e_z + la * la)
+            # depth rate the current adds: z row of J_1(Theta) nu_c (Fossen 2021 Eq. 2.18)
+            zdot_c = depth_rate_trig(cphi, sphi, cth, sth, uc, vc, wc)
+            s_theta_d = -clip(s_gamma - zdot_c * iu_r, -s_max, s_max)  # sin(theta_d), exactly
+            # (lanes: these lanes' results are replaced, so no asin; the branch's arithmetic
+            # stays, since dropping it changed how LLVM contracts the shared products)
+            theta_d = s_theta_d if lanes else math.asin(s_theta_d)
+        else:
+            theta_d = clip(ref_theta, -th_max, th_max)
+            if same_float(theta_d, th_key):
+                s_theta_d = th_sin
+            else:
+                s_theta_d = sincos_poly(theta_d)[0]
+                # here: see base.exp_stale
+                cs[c0 + i + CS_TH_KEY * st], cs[c0 + i + CS_TH_SIN * st] = theta_d, s_theta_d
+        theta_dot_d = (theta_d - th_x) * itf
+        u_pitch = s_surface(z1p, z2p, (theta_d - theta) * iesp, (theta_dot_d - theta_dot) * iedsp)
+        if ff > 0.5:
+            u_pitch += bg * s_theta_d * istern / q_v
+        # positive stern plane gives a nose-down moment: a nose-up demand is a negative deflection
+        stern = -d_max * clip(u_pitch, -1.0, 1.0)
+        # exact discretisation of x_dot = (theta_d - x) / tf (stable for any dt)
+        x = -dt * itf
+        if exp_stale(x, x_tf, e_tf):
+            x_tf, e_tf = x, exp_tf if lanes else math.exp(x)
+            cs[c0 + i + CS_X_TF * st], cs[c0 + i + CS_E_TF * st] = x_tf, e_tf  # here: see exp_stale
+        th_x += (theta_d - th_x) * (1.0 - e_tf)
+
+        # ---- propeller: rpm reference through a rate limit ----
+        n_c = propeller_command(n_c, ref_n, n_max, n_rate, dt)
+
+        # ---- write: state and commands ----
+        cs[c0 + i + CS_INIT * st], cs[c0 + i + CS_PSI_D * st] = init, psi_d
+        cs[c0 + i + CS_TH_X * st], cs[c0 + i + CS_N * st] = th_x, n_c
+        cs[c0 + i + CS_VN * st], cs[c0 + i + CS_VE * st], cs[c0 + i + CS_VD * st] = vn, ve, vd
+        out[o0 + i], out[o0 + i + st], out[o0 + i + 2 * st] = rudder, stern, n_c
+        i += 1
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignore[no-untyped-def]
     """One control step of the S-surface controller for one vehicle (paper Eq. (8)).
@@ -226,107 +373,84 @@ def s_surface_law(cp, cs, eta, nu, ua, ref, vw_meas, dt, uc_out):  # type: ignor
         dt: control step [s].
         uc_out: (3,) output, commanded [rudder rad, stern plane rad, rpm].
     """
-    # ---- read: gains, inputs and state into locals, before any branch ----
-    (z1y, z2y, iesy, iedsy, z1p, z2p, iesp, iedsp, r_max, itpsi, e_psi_max, itf, la, th_max, ff,
-     du, d_max, n_max, n_rate, q_fin, irud, istern, bg, n_r, n_rr, u_min, c_full, itadcp, n_ru,
-     s_max) = (cp[CP_Z1Y], cp[CP_Z2Y], cp[CP_IESY], cp[CP_IEDSY], cp[CP_Z1P], cp[CP_Z2P],
-               cp[CP_IESP], cp[CP_IEDSP], cp[CP_RMAX], cp[CP_ITPSI], cp[CP_EPSIMAX], cp[CP_ITF],
-               cp[CP_LA], cp[CP_THMAX], cp[CP_FF], cp[CP_DU], cp[CP_DMAX], cp[CP_NMAX],
-               cp[CP_NRATE], cp[CP_QFIN], cp[CP_IRUD], cp[CP_ISTERN], cp[CP_BG], cp[CP_NR],
-               cp[CP_NRR], cp[CP_UMIN], cp[CP_CFULL], cp[CP_ITADCP], cp[CP_NRU], cp[CP_STHMAX])
-    z, phi, theta, psi = eta[2], eta[3], eta[4], eta[5]
-    u, v, w, q, r = nu[0], nu[1], nu[2], nu[4], nu[5]
-    n_actual = ua[2]
-    ref_theta, ref_psi_dot, ref_n = ref[REF_THETA], ref[REF_PSI_DOT], ref[REF_N]
-    ref_z, ref_psi, ref_z_dot = ref[REF_Z], ref[REF_PSI], ref[REF_Z_DOT]
-    depth_mode = ref[REF_DEPTH_MODE] > 0.5
-    heading_mode = ref[REF_HEADING_MODE] > 0.5
-    vw_n, vw_e, vw_d = vw_meas[0], vw_meas[1], vw_meas[2]
-    init, psi_d, th_x, n_c = cs[CS_INIT], cs[CS_PSI_D], cs[CS_TH_X], cs[CS_N]
-    vn, ve, vd = cs[CS_VN], cs[CS_VE], cs[CS_VD]
-    x_adcp, e_adcp, x_tf, e_tf = cs[CS_X_ADCP], cs[CS_E_ADCP], cs[CS_X_TF], cs[CS_E_TF]
-    th_key, th_sin = cs[CS_TH_KEY], cs[CS_TH_SIN]
-    if init == 0.0:
-        init = 1.0
-        psi_d = psi
-        th_x = theta if depth_mode else clip(ref_theta, -th_max, th_max)
-        n_c = n_actual
-        vn, ve, vd = vw_n, vw_e, vw_d
-        th_key = math.nan  # no memoised sin(theta_d) yet
-    # attitude trigonometry once (current rotation, Euler rates, depth rate of the current)
-    sphi, cphi = sincos_poly(phi)
-    sth, cth = sincos_poly(theta)
-    # current in body axes (Fossen 2021 Eq. 10.7), only if Delta-u may use the ADCP; the ADCP
-    # reading is low-pass filtered first (exact first-order discretisation)
-    uc = vc = wc = 0.0
-    if du > 0.5:
-        x = -dt * itadcp
-        if exp_stale(x, x_adcp, e_adcp):
-            x_adcp, e_adcp = x, math.exp(x)
-            cs[CS_X_ADCP], cs[CS_E_ADCP] = x_adcp, e_adcp  # here, not at the end: exp_stale
-        a = 1.0 - e_adcp
-        vn += a * (vw_n - vn)
-        ve += a * (vw_e - ve)
-        vd += a * (vw_d - vd)
-        spsi, cpsi = sincos_poly(psi)
-        uc, vc, wc = water_in_body_trig(cphi, sphi, cth, sth, cpsi, spsi, vn, ve, vd,
-                                        c_full > 0.5)
-    ur, vr, wr = u - uc, v - vc, w - wc
-    umin2 = u_min * u_min
-    uh2 = ur * ur + vr * vr  # horizontal relative speed squared (reused by u_h and U_r)
-    q_h = q_fin * max(uh2, umin2)
-    q_v = q_fin * max(ur * ur + wr * wr, umin2)
-    theta_dot, psi_dot = euler_rates_trig(cphi, sphi, cth, q, r)
+    _law_core(_gains(cp), cs, 0, eta, 0, nu, 0, ua, 0, ref, 0, vw_meas, 0, uc_out, 0, 1, 1, False,
+              dt)
 
-    # ---- yaw channel: heading reference psi_d integrated from the rate reference ----
-    if heading_mode:
-        r_d = clip(ref_psi_dot + wrap_angle(ref_psi - psi_d) * itpsi, -r_max, r_max)
-    else:
-        r_d = clip(ref_psi_dot, -r_max, r_max)
-    e_psi, psi_d = integrate_heading(psi_d, psi, r_d, e_psi_max, dt)
-    u_yaw = s_surface(z1y, z2y, e_psi * iesy, (r_d - psi_dot) * iedsy)
-    if ff > 0.5:
-        u_h = math.sqrt(max(uh2, umin2))
-        n_need = (n_r + n_ru * u_h) * r_d + n_rr * r_d * abs(r_d)
-        u_yaw += n_need * irud / q_h
-    rudder = d_max * clip(u_yaw, -1.0, 1.0)
 
-    # ---- pitch channel (depth outer loop in depth mode) ----
-    if depth_mode:
-        iu_r = 1.0 / math.sqrt(max(uh2 + wr * wr, umin2))  # 1 / U_r
-        e_z = ref_z - z
-        s_gamma = ref_z_dot * iu_r + e_z / math.sqrt(e_z * e_z + la * la)
-        # depth rate the current adds: z row of J_1(Theta) nu_c (Fossen 2021 Eq. 2.18)
-        zdot_c = depth_rate_trig(cphi, sphi, cth, sth, uc, vc, wc)
-        s_theta_d = -clip(s_gamma - zdot_c * iu_r, -s_max, s_max)  # sin(theta_d), exactly
-        theta_d = math.asin(s_theta_d)
-    else:
-        theta_d = clip(ref_theta, -th_max, th_max)
-        if same_float(theta_d, th_key):
-            s_theta_d = th_sin
-        else:
-            s_theta_d = sincos_poly(theta_d)[0]
-            cs[CS_TH_KEY], cs[CS_TH_SIN] = theta_d, s_theta_d  # here: see base.exp_stale
-    theta_dot_d = (theta_d - th_x) * itf
-    u_pitch = s_surface(z1p, z2p, (theta_d - theta) * iesp, (theta_dot_d - theta_dot) * iedsp)
-    if ff > 0.5:
-        u_pitch += bg * s_theta_d * istern / q_v
-    # positive stern plane gives a nose-down moment: a nose-up demand is a negative deflection
-    stern = -d_max * clip(u_pitch, -1.0, 1.0)
-    # exact discretisation of x_dot = (theta_d - x) / tf (stable for any dt)
-    x = -dt * itf
-    if exp_stale(x, x_tf, e_tf):
-        x_tf, e_tf = x, math.exp(x)
-        cs[CS_X_TF], cs[CS_E_TF] = x_tf, e_tf  # here, not at the end: see exp_stale
-    th_x += (theta_d - th_x) * (1.0 - e_tf)
+# ---- the same law over LANES vehicles at once (structure of arrays), for the env kernel ----
+#: Vehicles per :func:`s_surface_lanes` call. A constant, so every row of the lane arrays lies
+#: at a constant offset and LLVM vectorises the loop without runtime alias checks (with rows at
+#: a run-time stride it gave up beyond five stored rows); 16 is two AVX-512 vectors.
+LANES = 16
+#: Rows of the lane input array ``X`` (each LANES long): the pose (6), the velocity over ground
+#: (6), the actuators (3), the reference (N_REF) and the ADCP-measured water velocity (3).
+LX_ETA, LX_NU, LX_UA, LX_REF = 0, 6, 12, 15
+LX_VW = LX_REF + N_REF
+N_LX = LX_VW + 3
+# headings beyond this (or NaN) take the scalar law, where mod_two_pi's exactness is not shown
+_LANES_PSI_MAX = 1e6
+#: Length of a row of :func:`s_surface_lanes`' scratch: a lane's state, inputs and commands.
+N_LANE_ROW = N_CS + N_LX + 3
 
-    # ---- propeller: rpm reference through a rate limit ----
-    n_c = propeller_command(n_c, ref_n, n_max, n_rate, dt)
 
-    # ---- write: state and commands ----
-    cs[CS_INIT], cs[CS_PSI_D], cs[CS_TH_X], cs[CS_N] = init, psi_d, th_x, n_c
-    cs[CS_VN], cs[CS_VE], cs[CS_VD] = vn, ve, vd
-    uc_out[0], uc_out[1], uc_out[2] = rudder, stern, n_c
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _lanes_body(cp, X, S, U, dt):  # type: ignore[no-untyped-def]
+    # the core's lane loop, which LLVM vectorises (branches become selects and masked stores)
+    _law_core(_gains(cp), S, 0, X, LX_ETA * LANES, X, LX_NU * LANES, X, LX_UA * LANES,
+              X, LX_REF * LANES, X, LX_VW * LANES, U, 0, LANES, LANES, True, dt)
+
+
+@njit(cache=True, error_model="numpy")
+def s_surface_lanes(cp, X, S, U, dt, n, R):  # type: ignore[no-untyped-def]
+    """:func:`s_surface_law` for ``n`` <= :data:`LANES` vehicles at once, bit for bit.
+
+    Args:
+        cp: packed gains. dt: control step [s].
+        X: (N_LX * LANES,) inputs, row r of lane i at ``r * LANES + i`` (rows ``LX_*``).
+        S: (N_CS * LANES,) state, mutated; U: (3 * LANES,) commands, written (same layout).
+        n: lanes in use (the others are computed and ignored; keep them finite).
+        R: (LANES, N_LANE_ROW) scratch (:func:`lanes_scratch`).
+
+    The lanes loop is vectorised (8 lanes a vector on AVX-512). Its arithmetic is the scalar
+    law's (one inline body, :func:`_law_core`), and its results equal the scalar law's bit for
+    bit, except in depth mode: with that branch merged into the loop body LLVM contracts the
+    depth loop's products into FMAs differently (1-ulp differences). So a lane in depth mode,
+    or with a heading or heading reference beyond 1e6 rad or NaN, runs the compiled scalar law
+    itself, on its pre-call state, and its results replace the loop's
+    (tests/control/test_s_surface_lanes.py holds every output and state bit).
+    """
+    for i in range(n):
+        if _scalar_lane(X, i):
+            row = R[i]  # the lane as contiguous rows (the scalar law's argument types)
+            for k in range(N_CS):
+                row[k] = S[k * LANES + i]
+            for k in range(N_LX):
+                row[N_CS + k] = X[k * LANES + i]
+            x = row[N_CS:]
+            s_surface_law(cp, row[:N_CS], x[LX_ETA:LX_ETA + 6], x[LX_NU:LX_NU + 6],
+                          x[LX_UA:LX_UA + 3], x[LX_REF:LX_REF + N_REF], x[LX_VW:LX_VW + 3], dt,
+                          x[N_LX:])
+    _lanes_body(cp, X, S, U, dt)
+    for i in range(n):
+        if _scalar_lane(X, i):
+            for k in range(N_CS):
+                S[k * LANES + i] = R[i, k]
+            for k in range(3):
+                U[k * LANES + i] = R[i, N_CS + N_LX + k]
+
+
+@njit(cache=True, inline="always")
+def _scalar_lane(X, i):  # type: ignore[no-untyped-def]
+    """Whether lane i takes the scalar law (see :func:`s_surface_lanes`)."""
+    psi, psi_ref = X[(LX_ETA + 5) * LANES + i], X[(LX_REF + REF_PSI) * LANES + i]
+    return (X[(LX_REF + REF_DEPTH_MODE) * LANES + i] > 0.5
+            or not (abs(psi) <= _LANES_PSI_MAX and abs(psi_ref) <= _LANES_PSI_MAX))
+
+
+@njit(cache=True)
+def lanes_scratch():  # type: ignore[no-untyped-def]
+    """The scratch array :func:`s_surface_lanes` takes (one per thread)."""
+    return np.empty((LANES, N_LANE_ROW))
 
 
 class SSurface(LawController):
@@ -340,6 +464,7 @@ class SSurface(LawController):
     name: ClassVar[str] = "s-surface"
     n_state: ClassVar[int] = N_CS
     law: ClassVar = staticmethod(s_surface_law)
+    lanes: ClassVar = staticmethod(s_surface_lanes)
     config_type: ClassVar[type[StrictModel]] = SSurfaceConfig
 
     def packed(self) -> np.ndarray:

@@ -49,6 +49,7 @@ from numpy.typing import NDArray
 from auvlab.config import validate
 from auvlab.control import base as cb
 from auvlab.control.registry import make_controller
+from auvlab.control.s_surface import LANES
 from auvlab.envs.config import EnvOptions
 from auvlab.envs.draws import (
     NORMAL_FILL_ADDRESS,
@@ -67,6 +68,7 @@ from auvlab.envs.kernels import (
     data_collection_step_drawing,
     env_kernels,
     ideal_env_substeps,
+    lane_scratch,
     limit_checks,
     observe_few,
     seabed_bounds,
@@ -76,7 +78,7 @@ from auvlab.envs.kernels import (
 )
 from auvlab.errors import ConfigError
 from auvlab.sim.gnc import euler_to_quaternion
-from auvlab.sim.sea.kernels import water_velocity_batch
+from auvlab.sim.sea.kernels import water_velocity_batch, wave_work_size
 from auvlab.sim.sea.states import Sea, build_sea, sea_preset
 from auvlab.sim.sensors.imu import quaternion_multiply
 from auvlab.sim.sensors.sonar import beam_directions
@@ -268,6 +270,7 @@ class BatchedCore:
         self.obstacles = make_obstacles(self._obstacle_configs())
         b = self.bathy
         self._geo = (np.ascontiguousarray(b.depth), np.array([b.x0, b.y0, b.dx, b.dy]))
+        self._lane_scratch: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.sea_cfg = sea_preset(options.sea)
         vcfg = options.vehicle.model_copy(update={"dt": self.dt})
         self.params = Remus100Params.from_config(vcfg)
@@ -548,13 +551,19 @@ class BatchedCore:
                         0.0, adcp.noise_std, (N, 3))
             return (self.log_vw[:, -1] + noise[:, -1],
                     ~np.logical_and.reduce(np.isfinite(self.eta), axis=1))
-        kern = env_kernels(self.controller.law, self.opts.flow_every)[
+        # the law over lanes from a chunk's worth of vehicles on (same bits either way; a few
+        # vehicles in 16 lanes cost more than they save: the single env 0.95x)
+        lanes = self.controller.lanes if B >= LANES else None
+        kern = env_kernels(self.controller.law, self.opts.flow_every, lanes)[
             1 if B < SERIAL_BELOW else 0]
         vw_meas, diverged = np.empty((B, 3)), np.empty(B, dtype=bool)
+        if self._lane_scratch is None or self._lane_scratch[1].shape[2] != wave_work_size(
+                self.seas[0]):
+            self._lane_scratch = lane_scratch(B, self.seas)
         kern(self._cp, self.controller.state.data, self._p, self.seas,
              N, self.eta, self.nu, self.ua, ref, noise, t0, self.dt, K, self._method,
              self.log_eta, self.log_nu, self.log_ua, self.log_vw, *self._geo, self.log_speed,
-             self.log_alt, vw_meas, diverged)
+             self.log_alt, vw_meas, diverged, self._lane_scratch)
         return vw_meas, diverged
 
     def _power(self, hovering: NDArray[np.bool_]) -> tuple[F64, F64]:

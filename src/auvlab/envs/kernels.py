@@ -48,6 +48,7 @@ import numpy as np
 from numba import njit, prange
 
 from auvlab.control.base import (
+    N_REF,
     REF_DEPTH_MODE,
     REF_HEADING_MODE,
     REF_N,
@@ -57,13 +58,25 @@ from auvlab.control.base import (
     REF_Z,
 )
 from auvlab.control.ideal import ideal_substep
+from auvlab.control.s_surface import (
+    LANES,
+    LX_ETA,
+    LX_NU,
+    LX_REF,
+    LX_UA,
+    LX_VW,
+    N_LANE_ROW,
+    N_LX,
+)
+from auvlab.control.s_surface import N_CS as N_CS_LANES
 from auvlab.envs.draws import poisson_row, standard_normal_row, valid_means
-from auvlab.sim.sea.kernels import water_velocity_point, wave_work
+from auvlab.sim.sea.kernels import N_ROWS_F32, water_velocity_point, wave_work, wave_work_into
 from auvlab.sim.vehicle.kernels import attitude_trig, body_to_ned_trig, substep_trig
 from auvlab.tasks.kernels import data_collection_step
 
 __all__ = [
     "env_kernels",
+    "lane_scratch",
     "ideal_env_substeps",
     "sonar_ranges",
     "bilinear_depth",
@@ -107,11 +120,55 @@ def _flow_knot(sea, e, v, c1, s1, c2, s2, c3, s3, t, h, work):  # type: ignore[n
     return water_velocity_point(sea, e[0] + h * xd, e[1] + h * yd, e[2] + h * zd, t + h, work)
 
 
+@njit(cache=True, inline="always")
+def _substep_water(sea, e, v, c1, s1, c2, s2, c3, s3, t, k, m, n_sub, dt, work, kn, o):  # type: ignore[no-untyped-def]
+    """The NED water velocity sub-step k uses [m/s]: the field at the vehicle (m = 1), or, for
+    ``flow_every`` m > 1, linear in time between knots every m sub-steps (:func:`_flow_knot`).
+    ``kn[o:o + 7]`` holds the two knots' flows and the segment's length in sub-steps; before
+    sub-step 0 set ``kn[o + 3:o + 6]`` to the field at the call's start."""
+    if m == 1:
+        return water_velocity_point(sea, e[0], e[1], e[2], t, work)
+    j = k % m  # sub-step within the segment
+    if j == 0:
+        kn[o], kn[o + 1], kn[o + 2] = kn[o + 3], kn[o + 4], kn[o + 5]
+        kn[o + 6] = min(m, n_sub - k)
+        kn[o + 3], kn[o + 4], kn[o + 5] = _flow_knot(sea, e, v, c1, s1, c2, s2, c3, s3, t,
+                                                     kn[o + 6] * dt, work)
+    f = j / kn[o + 6]
+    return (kn[o] + (kn[o + 3] - kn[o]) * f, kn[o + 1] + (kn[o + 4] - kn[o + 1]) * f,
+            kn[o + 2] + (kn[o + 5] - kn[o + 2]) * f)
+
+
+@njit(cache=True, inline="always")
+def _log_substep(b, k, e, v, a, vw, c1, s1, c2, s2, c3, s3, depth, grid, idx, idy,  # type: ignore[no-untyped-def]
+                 le, ln, la, lv, ls, lh):
+    """Vehicle b's logs of sub-step k (the kernels' ``log_*`` arrays, indexed, not viewed): the
+    state after it, the flow it used, the speed through the water and the altitude (given
+    cos/sin of the new attitude)."""
+    for i in range(6):
+        le[b, k, i] = e[i]
+        ln[b, k, i] = v[i]
+    for i in range(3):
+        la[b, k, i] = a[i]
+        lv[b, k, i] = vw[i]
+    ls[b, k] = _speed_through_water(c1, s1, c2, s2, c3, s3, v, vw)
+    lh[b, k] = bilinear_depth(depth, grid[0], grid[1], grid[2], grid[3], e[0], e[1], idx,
+                           idy) - e[2]
+
+
+@njit(cache=True, inline="always")
+def _finite_pose(e):  # type: ignore[no-untyped-def]
+    finite = True
+    for i in range(6):
+        finite = finite and math.isfinite(e[i])
+    return finite
+
+
 # Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
 # raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
 # (seen twice while developing). Compiling per process costs seconds and is always correct.
 @njit(inline="always")
-def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method, m,  # type: ignore[no-untyped-def]
+def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method, m, b,  # type: ignore[no-untyped-def]
                  le, ln, la, lv, vw, vm, uc, depth, grid, ls, lh):
     # libm cos/sin of the attitude, computed once per sub-step: after a sub-step they serve its
     # speed log and the next sub-step's dynamics (the law between them does not move the
@@ -119,25 +176,12 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
     c1, s1, c2, s2, c3, s3 = attitude_trig(e)
     idx, idy = _exact_inverse(grid[2]), _exact_inverse(grid[3])
     work = wave_work(sea)
-    # m > 1: the flow at knots every m sub-steps, linear in time between them (_flow_knot)
-    wn1, we1, wd1 = water_velocity_point(sea, e[0], e[1], e[2], t0, work) if m > 1 else (
-        0.0, 0.0, 0.0)
-    wn0, we0, wd0, seg = wn1, we1, wd1, 1
+    kn = np.empty(7)
+    if m > 1:
+        kn[3], kn[4], kn[5] = water_velocity_point(sea, e[0], e[1], e[2], t0, work)
     for k in range(n_sub):
-        t = t0 + k * dt
-        if m == 1:
-            vn, ve, vd = water_velocity_point(sea, e[0], e[1], e[2], t, work)
-        else:
-            j = k % m  # sub-step within the segment
-            if j == 0:
-                wn0, we0, wd0 = wn1, we1, wd1
-                seg = min(m, n_sub - k)
-                wn1, we1, wd1 = _flow_knot(sea, e, v, c1, s1, c2, s2, c3, s3, t, seg * dt,
-                                           work)
-            f = j / seg
-            vn = wn0 + (wn1 - wn0) * f
-            ve = we0 + (we1 - we0) * f
-            vd = wd0 + (wd1 - wd0) * f
+        vn, ve, vd = _substep_water(sea, e, v, c1, s1, c2, s2, c3, s3, t0 + k * dt, k, m,
+                                    n_sub, dt, work, kn, 0)
         vw[0], vw[1], vw[2] = vn, ve, vd
         vm[0] = vn + noise_b[k, 0]
         vm[1] = ve + noise_b[k, 1]
@@ -145,22 +189,121 @@ def _one_vehicle(law, cp, c, p, sea, e, v, a, r, noise_b, t0, dt, n_sub, method,
         law(cp, c, e, v, a, r, vm, dt, uc)
         substep_trig(p, e, v, a, uc, vw, dt, method, c1, s1, c2, s2, c3, s3)
         c1, s1, c2, s2, c3, s3 = attitude_trig(e)  # the new attitude
+        _log_substep(b, k, e, v, a, vw, c1, s1, c2, s2, c3, s3, depth, grid, idx, idy, le, ln,
+                     la, lv, ls, lh)
+    return not _finite_pose(e)
+
+
+# A lane chunk's float64 scratch: X, S, U of the lanes law, each lane's attitude cos/sin (T),
+# flow knots (kn), true flow (vw) and commands (uc)
+_SC_X = 0
+_SC_S = _SC_X + N_LX * LANES
+_SC_U = _SC_S + N_CS_LANES * LANES
+_SC_T = _SC_U + 3 * LANES
+_SC_KN = _SC_T + 6 * LANES
+_SC_VW = _SC_KN + 7 * LANES
+_SC_UC = _SC_VW + 3 * LANES
+_SC_LEN = _SC_UC + 3 * LANES
+
+
+def lane_scratch(n_vehicles: int, seas: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The scratch a lanes kernel of :func:`env_kernels` takes for ``n_vehicles`` in ``seas``
+    (allocated here: that kernel is compiled without numba's reference counting, and so must
+    not allocate). Any kernel call may overwrite it."""
+    chunks = max(1, -(-n_vehicles // LANES))
+    n = int(seas[0, 0]) if seas.size else 0
+    return (np.empty((chunks, _SC_LEN)),
+            np.empty((chunks, LANES, (1 + N_ROWS_F32) * n), dtype=np.float32),
+            np.empty((chunks, LANES, N_LANE_ROW)))
+
+
+@njit(cache=True, inline="always")
+def _lanes_in(cs, eta, nu, ua, ref, lo, n, X, S):  # type: ignore[no-untyped-def]
+    """Vehicles lo .. lo + n - 1 into the lanes (X, S of the lanes law); lanes beyond n repeat
+    vehicle lo (finite inputs; their results are not used)."""
+    L = LANES
+    for j in range(L):
+        b = lo + (j if j < n else 0)
+        for i in range(N_CS_LANES):
+            S[i * L + j] = cs[b, i]
+        for i in range(N_REF):
+            X[(LX_REF + i) * L + j] = ref[b, i]
         for i in range(6):
-            le[k, i] = e[i]
-            ln[k, i] = v[i]
+            X[(LX_ETA + i) * L + j] = eta[b, i]
+            X[(LX_NU + i) * L + j] = nu[b, i]
         for i in range(3):
-            la[k, i] = a[i]
-            lv[k, i] = vw[i]
-        ls[k] = _speed_through_water(c1, s1, c2, s2, c3, s3, v, vw)
-        lh[k] = bilinear_depth(depth, grid[0], grid[1], grid[2], grid[3], e[0], e[1], idx,
-                               idy) - e[2]
-    finite = True
-    for i in range(6):
-        finite = finite and math.isfinite(e[i])
-    return not finite
+            X[(LX_UA + i) * L + j] = ua[b, i]
+            X[(LX_VW + i) * L + j] = 0.0
 
 
-def env_kernels(law, flow_every=1):  # type: ignore[no-untyped-def]
+@njit(inline="always")
+def _lane_chunk(lanes, cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub,  # type: ignore[no-untyped-def]
+                method, m, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt,
+                vw_meas, diverged, c, scratch):
+    """:func:`_one_vehicle` for chunk c, vehicles lo = c LANES .. lo + n - 1 (n <= LANES), at
+    once, sub-step by sub-step, the law over lanes (``lanes``:
+    :func:`~auvlab.control.s_surface.s_surface_lanes`): per vehicle the same operations in the
+    same order, so the same bits. ``scratch``: :func:`lane_scratch` (28 arguments: a call with
+    more compiles to ``*args``, which numba cannot inline)."""
+    L = LANES
+    lo = c * L
+    n = min(L, eta.shape[0] - lo)
+    sc, work, R = scratch[0][c], scratch[1][c], scratch[2][c]
+    X, S, U = sc[_SC_X:_SC_S], sc[_SC_S:_SC_U], sc[_SC_U:_SC_T]
+    T, kn = sc[_SC_T:_SC_KN], sc[_SC_KN:_SC_VW]  # each lane's attitude cos/sin; its knots
+    idx, idy = _exact_inverse(grid[2]), _exact_inverse(grid[3])
+    _lanes_in(cs, eta, nu, ua, ref, lo, n, X, S)
+    for j in range(n):
+        b = lo + j
+        sea, e = seas[b // n_auvs], eta[b]
+        wave_work_into(sea, work[j])
+        T[6 * j], T[6 * j + 1], T[6 * j + 2], T[6 * j + 3], T[6 * j + 4], T[6 * j + 5] = (
+            attitude_trig(e))
+        if m > 1:
+            kn[7 * j + 3], kn[7 * j + 4], kn[7 * j + 5] = water_velocity_point(
+                sea, e[0], e[1], e[2], t0[b // n_auvs], work[j])
+    for k in range(n_sub):
+        for j in range(n):
+            b = lo + j
+            env = b // n_auvs
+            e, v = eta[b], nu[b]
+            t = 6 * j
+            vn, ve, vd = _substep_water(seas[env], e, v, T[t], T[t + 1], T[t + 2], T[t + 3],
+                                        T[t + 4], T[t + 5], t0[env] + k * dt, k, m, n_sub, dt,
+                                        work[j], kn, 7 * j)
+            o = _SC_VW + 3 * j
+            sc[o], sc[o + 1], sc[o + 2] = vn, ve, vd
+            for i in range(6):
+                X[(LX_ETA + i) * L + j] = e[i]
+                X[(LX_NU + i) * L + j] = v[i]
+            for i in range(3):
+                X[(LX_UA + i) * L + j] = ua[b, i]
+            X[LX_VW * L + j] = vn + noise[b, k, 0]
+            X[(LX_VW + 1) * L + j] = ve + noise[b, k, 1]
+            X[(LX_VW + 2) * L + j] = vd + noise[b, k, 2]
+        lanes(cp, X, S, U, dt, n, R)
+        for j in range(n):
+            b = lo + j
+            e, v, a = eta[b], nu[b], ua[b]
+            t, o, q = 6 * j, _SC_VW + 3 * j, _SC_UC + 3 * j
+            sc[q], sc[q + 1], sc[q + 2] = U[j], U[L + j], U[2 * L + j]
+            vw = sc[o:o + 3]
+            substep_trig(p, e, v, a, sc[q:q + 3], vw, dt, method, T[t], T[t + 1], T[t + 2],
+                         T[t + 3], T[t + 4], T[t + 5])
+            c1, s1, c2, s2, c3, s3 = attitude_trig(e)  # the new attitude
+            T[t], T[t + 1], T[t + 2], T[t + 3], T[t + 4], T[t + 5] = c1, s1, c2, s2, c3, s3
+            _log_substep(b, k, e, v, a, vw, c1, s1, c2, s2, c3, s3, depth, grid, idx, idy,
+                         log_eta, log_nu, log_ua, log_vw, log_speed, log_alt)
+    for j in range(n):
+        b = lo + j
+        for i in range(N_CS_LANES):
+            cs[b, i] = S[i * L + j]
+        for i in range(3):
+            vw_meas[b, i] = X[(LX_VW + i) * L + j]  # the last sub-step's ADCP reading
+        diverged[b] = not _finite_pose(eta[b])
+
+
+def env_kernels(law, flow_every=1, lanes=None):  # type: ignore[no-untyped-def]
     """The environment sub-step kernels with ``law`` and ``flow_every`` bound in:
     ``(parallel, serial)``.
 
@@ -202,25 +345,38 @@ def env_kernels(law, flow_every=1):  # type: ignore[no-untyped-def]
     the interpolation and the loop is the exact one (as an argument it cost ~4.5% of
     ``auvlab bench ab``'s ``env-kernel``).
     """
-    return _env_kernels(law, int(flow_every))
+    return _env_kernels(law, int(flow_every), lanes)
 
 
 @functools.cache
-def _env_kernels(law, m):  # type: ignore[no-untyped-def]
+def _env_kernels(law, m, lanes):  # type: ignore[no-untyped-def]
 
     # one body compiled twice (prange is range where parallel is off); safe only because these
     # closures are not cached on disk (see _sonar_parallel in auvlab.envs.kernels)
-    def kernel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
-               log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt, vw_meas,
-               diverged):
-        for b in prange(eta.shape[0]):
-            env = b // n_auvs
-            diverged[b] = _one_vehicle(
-                law, cp, cs[b], p, seas[env], eta[b], nu[b], ua[b], ref[b], noise[b], t0[env],
-                dt, n_sub, method, m, log_eta[b], log_nu[b], log_ua[b], log_vw[b],
-                np.empty(3), vw_meas[b], np.empty(3), depth, grid, log_speed[b], log_alt[b])
+    if lanes is None:
+        def kernel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
+                   log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt, vw_meas,
+                   diverged, scratch):
+            for b in prange(eta.shape[0]):
+                env = b // n_auvs
+                diverged[b] = _one_vehicle(
+                    law, cp, cs[b], p, seas[env], eta[b], nu[b], ua[b], ref[b], noise[b],
+                    t0[env], dt, n_sub, method, m, b, log_eta, log_nu, log_ua, log_vw,
+                    np.empty(3), vw_meas[b], np.empty(3), depth, grid, log_speed, log_alt)
 
-    return njit(parallel=True)(kernel), njit(kernel)
+        return njit(parallel=True)(kernel), njit(kernel)
+
+    def lane_kernel(cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub, method,  # type: ignore[no-untyped-def]
+                    log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed, log_alt, vw_meas,
+                    diverged, scratch):
+        for c in prange((eta.shape[0] + LANES - 1) // LANES):
+            _lane_chunk(lanes, cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt, n_sub,
+                        method, m, log_eta, log_nu, log_ua, log_vw, depth, grid, log_speed,
+                        log_alt, vw_meas, diverged, c, scratch)
+
+    # no reference counting: the sub-step loop makes a dozen array views per vehicle, each an
+    # atomic increment and decrement with it (the lanes' gain, ~45 ns a sub-step, was gone)
+    return njit(parallel=True, _nrt=False)(lane_kernel), njit(_nrt=False)(lane_kernel)
 
 
 @njit(cache=True)

@@ -27,10 +27,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from llvmlite import ir
 from numba import njit, types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["cos_poly", "sincos_poly", "exp_pm_poly", "half_angle_f32",
+__all__ = ["cos_poly", "sincos_poly", "exp_pm_poly", "fma", "half_angle_f32",
            "cos_from_half_f32", "exp_pm_f32"]
 
 _INV_TWO_PI = 1.0 / (2.0 * math.pi)
@@ -111,6 +113,21 @@ def _bitcast(src: types.Type, dst: types.Type):  # type: ignore[no-untyped-def]
         return dst(src), codegen
 
     return cast
+
+
+@intrinsic
+def fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]
+    """a * b + c rounded once (LLVM's ``llvm.fma.f64``; vectorises), for float64 arguments."""
+    if not (a == b == c == types.float64):
+        return None
+
+    def codegen(context, builder, sig, args):  # type: ignore[no-untyped-def]
+        d = ir.DoubleType()
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(d, [d, d, d]),
+                                            "llvm.fma.f64")
+        return builder.call(fn, args)
+
+    return types.float64(types.float64, types.float64, types.float64), codegen
 
 
 _f64_from_bits = _bitcast(types.int64, types.float64)

@@ -163,10 +163,25 @@ def wave_work(sea: np.ndarray) -> np.ndarray:
     that the query reads them without a float32 view of ``sea`` (a view costs reference counts
     and a check, ~10% of a query). Make one per thread and ``sea``, once per kernel call.
     """
-    n = int(sea[0])
-    work = np.empty((1 + N_ROWS_F32) * n, dtype=np.float32)
-    work[n:] = sea[HEADER + N_ROWS * n :].view(np.float32)[: N_ROWS_F32 * n]
+    work = np.empty(wave_work_size(sea), dtype=np.float32)
+    wave_work_into(sea, work)
     return work
+
+
+@njit(cache=True, inline="always")
+def wave_work_size(sea: np.ndarray) -> int:
+    """Length of :func:`wave_work`'s array for ``sea``."""
+    return (1 + N_ROWS_F32) * int(sea[0])
+
+
+@njit(cache=True, inline="always")
+def wave_work_into(sea: np.ndarray, work: np.ndarray) -> None:
+    """Fill ``work`` (float32, :func:`wave_work_size` long) as :func:`wave_work` would: for a
+    kernel that must not allocate."""
+    n = int(sea[0])
+    rows = sea[HEADER + N_ROWS * n :].view(np.float32)
+    for i in range(N_ROWS_F32 * n):  # a loop, not a slice assignment (which needs numba's NRT)
+        work[n + i] = rows[i]
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy")
