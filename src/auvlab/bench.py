@@ -19,6 +19,7 @@ a warm-up call that compiles the kernels (numba caches them on disk).
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,17 +29,8 @@ import numpy as np
 from numba import njit
 
 from auvlab import timing
-from auvlab.control.s_surface import (
-    LANES,
-    LX_ETA,
-    LX_NU,
-    LX_REF,
-    LX_UA,
-    LX_VW,
-    N_CS,
-    N_LX,
-    lanes_scratch,
-)
+from auvlab.control.s_surface import LANES, N_CS, N_LX, lanes_scratch
+from auvlab.envs.kernels import lane_vehicle_in, lanes_in, lanes_state_out
 from auvlab.sim.sea.kernels import water_velocity_point, wave_work
 
 __all__ = [
@@ -340,35 +332,39 @@ def _law_loop(law, cp, cs, eta, nu, ua, ref, vw, dt, out, n_rep):  # type: ignor
             law(cp, c, e, v, a, r, w, dt, o)
 
 
-@njit
-def _lanes_loop(lanes, cp, cs, eta, nu, ua, ref, vw, dt, out, n_rep):  # type: ignore[no-untyped-def]
-    # the S-surface law over lanes as the env kernel calls it (auvlab.envs.kernels): per chunk
-    # of LANES vehicles the state and references into the lanes once, then every sub-step the
-    # pose, velocity, actuators and ADCP reading in, the law, the commands out
+@njit(_nrt=False)
+def _lanes_loop(lanes, cp, cs, eta, nu, ua, ref, vw, dt, out, n_rep, X, S, U, R):  # type: ignore[no-untyped-def]
+    # the S-surface law over lanes as the env kernel calls it (auvlab.envs.kernels, compiled
+    # the same way): per chunk of LANES vehicles the state and references into the lanes once,
+    # then every sub-step the pose, velocity, actuators and ADCP reading in, the law, the
+    # commands out
     L = LANES
-    X, S, U, R = np.empty(N_LX * L), np.empty(N_CS * L), np.empty(3 * L), lanes_scratch()
     for lo in range(0, eta.shape[0], L):
-        for j in range(L):
-            for k in range(N_CS):
-                S[k * L + j] = cs[lo + j, k]
-            for k in range(ref.shape[1]):
-                X[(LX_REF + k) * L + j] = ref[lo + j, k]
+        lanes_in(cs, eta, nu, ua, ref, lo, L, X, S)
         for _ in range(n_rep):
             for j in range(L):
                 b = lo + j
-                for k in range(6):
-                    X[(LX_ETA + k) * L + j] = eta[b, k]
-                    X[(LX_NU + k) * L + j] = nu[b, k]
-                for k in range(3):
-                    X[(LX_UA + k) * L + j] = ua[b, k]
-                    X[(LX_VW + k) * L + j] = vw[b, k]
+                lane_vehicle_in(X, j, eta[b], nu[b], ua[b], vw[b, 0], vw[b, 1], vw[b, 2])
             lanes(cp, X, S, U, dt, L, R)
             for j in range(L):
                 for k in range(3):
                     out[lo + j, k] = U[k * L + j]
-        for j in range(L):
-            for k in range(N_CS):
-                cs[lo + j, k] = S[k * L + j]
+        lanes_state_out(S, cs, lo, L)
+
+
+@njit
+def _libm_loop(eta, nu, n_rep):  # type: ignore[no-untyped-def]
+    # the libm calls of one vehicle sub-step (auvlab.sim.vehicle.kernels): cos/sin of the three
+    # Euler angles (LLVM pairs them into sincos), the angle of attack's atan2 and the damping's
+    # exp; the arguments move with the repetition so that none is hoisted out of the loop
+    s = 0.0
+    for b in range(eta.shape[0]):
+        for i in range(n_rep):
+            d = 1e-9 * i
+            ph, th, ps = eta[b, 3] + d, eta[b, 4] + d, eta[b, 5] + d
+            s += (math.cos(ph) + math.sin(ph) + math.cos(th) + math.sin(th) + math.cos(ps)
+                  + math.sin(ps) + math.atan2(nu[b, 2] + d, nu[b, 0]) + math.exp(-0.3 - d))
+    return s
 
 
 @sim_case("controller_cost")
@@ -379,10 +375,12 @@ def _controller_cost(s: BenchSettings) -> list[dict[str, Any]]:
     measure the law's arithmetic), ``controller_lanes_s-surface`` the S-surface law over lanes of
     16 vehicles as the environment kernels run it (the inputs copied into the lanes every call,
     the commands out; the same bits); the ``dynamics_serial`` record is the vehicle sub-step alone
-    on one thread, for the same batch and pose. Roll and pitch are drawn away from 0 (libm's sin
-    and cos have a fast path at 0 that would flatter both), the timing windows of all four are
-    interleaved (:func:`best_rates`), and ``cost_vs_dynamics`` is the law's time per call over
-    the sub-step's.
+    on one thread, for the same batch and pose, and ``libm_substep`` the libm calls that sub-step
+    makes (three sin/cos pairs, an atan2, an exp) alone: the part of the sub-step that no
+    rewrite keeping its bits can vectorise. Roll and pitch are drawn away from 0 (libm's sin
+    and cos have a fast path at 0 that would flatter both), the timing windows of all records
+    are interleaved (:func:`best_rates`), and ``cost_vs_dynamics`` is each record's time per
+    call over the sub-step's.
     """
     from auvlab.control import make_controller, pack_reference
     from auvlab.sim.vehicle.kernels import step_batch_serial
@@ -403,8 +401,11 @@ def _controller_cost(s: BenchSettings) -> list[dict[str, Any]]:
         fns[f"controller_law_{name}"] = lambda c=ctrl, o=cmd: _law_loop(
             c.law, c._cp, c.state.data, eta, nu, ua, ref, vw, 0.05, o, n_rep)
         if ctrl.lanes is not None:  # the law over lanes, as the env kernels run it
-            fns[f"controller_lanes_{name}"] = lambda c=ctrl, o=cmd: _lanes_loop(
-                c.lanes, c._cp, c.state.data, eta, nu, ua, ref, vw, 0.05, o, n_rep)
+            scratch = (np.empty(N_LX * LANES), np.empty(N_CS * LANES), np.empty(3 * LANES),
+                       lanes_scratch())
+            fns[f"controller_lanes_{name}"] = lambda c=ctrl, o=cmd, sc=scratch: _lanes_loop(
+                c.lanes, c._cp, c.state.data, eta, nu, ua, ref, vw, 0.05, o, n_rep, *sc)
+    fns["libm_substep"] = lambda: _libm_loop(eta, nu, n_rep)
     rates = best_rates(fns, batch * n_rep, s, rounds=1 if s.quick else 3)
     dyn = rates["dynamics_serial"]
     return [record(case, batch=batch, backend="numba", vehicle_substeps_per_s=rate, threads=1,

@@ -26,3 +26,10 @@ def test_bench_sim_quick_records() -> None:
         assert ("closed_loop_s-surface", "numba", batch) in cases
     top = next(r for r in records if r["case"] == "top_speed_1525rpm")
     assert 2.3 <= top["top_speed_m_s"] <= 2.6
+    # the controller-cost case: every law, the lanes, the sub-step's libm calls, against the
+    # vehicle sub-step of the same run
+    cost = {r["case"]: r for r in records if r.get("cost_vs_dynamics") is not None}
+    assert {"dynamics_serial", "controller_law_s-surface", "controller_law_pid",
+            "controller_law_pvs", "controller_lanes_s-surface", "libm_substep"} <= set(cost)
+    assert cost["dynamics_serial"]["cost_vs_dynamics"] == 1.0
+    assert all(r["cost_vs_dynamics"] > 0 and r["threads"] == 1 for r in cost.values())

@@ -557,8 +557,8 @@ class BatchedCore:
         kern = env_kernels(self.controller.law, self.opts.flow_every, lanes)[
             1 if B < SERIAL_BELOW else 0]
         vw_meas, diverged = np.empty((B, 3)), np.empty(B, dtype=bool)
-        if self._lane_scratch is None or self._lane_scratch[1].shape[2] != wave_work_size(
-                self.seas[0]):
+        if lanes is not None and (self._lane_scratch is None or self._lane_scratch[1].shape[2]
+                                  != wave_work_size(self.seas[0])):
             self._lane_scratch = lane_scratch(B, self.seas)
         kern(self._cp, self.controller.state.data, self._p, self.seas,
              N, self.eta, self.nu, self.ua, ref, noise, t0, self.dt, K, self._method,

@@ -70,13 +70,21 @@ from auvlab.control.s_surface import (
 )
 from auvlab.control.s_surface import N_CS as N_CS_LANES
 from auvlab.envs.draws import poisson_row, standard_normal_row, valid_means
-from auvlab.sim.sea.kernels import N_ROWS_F32, water_velocity_point, wave_work, wave_work_into
+from auvlab.sim.sea.kernels import (
+    water_velocity_point,
+    wave_work,
+    wave_work_into,
+    wave_work_size,
+)
 from auvlab.sim.vehicle.kernels import attitude_trig, body_to_ned_trig, substep_trig
 from auvlab.tasks.kernels import data_collection_step
 
 __all__ = [
     "env_kernels",
     "lane_scratch",
+    "lanes_in",
+    "lane_vehicle_in",
+    "lanes_state_out",
     "ideal_env_substeps",
     "sonar_ranges",
     "bilinear_depth",
@@ -211,16 +219,16 @@ def lane_scratch(n_vehicles: int, seas: np.ndarray) -> tuple[np.ndarray, np.ndar
     (allocated here: that kernel is compiled without numba's reference counting, and so must
     not allocate). Any kernel call may overwrite it."""
     chunks = max(1, -(-n_vehicles // LANES))
-    n = int(seas[0, 0]) if seas.size else 0
     return (np.empty((chunks, _SC_LEN)),
-            np.empty((chunks, LANES, (1 + N_ROWS_F32) * n), dtype=np.float32),
+            np.empty((chunks, LANES, wave_work_size(seas[0]) if seas.size else 0),
+                     dtype=np.float32),
             np.empty((chunks, LANES, N_LANE_ROW)))
 
 
 @njit(cache=True, inline="always")
-def _lanes_in(cs, eta, nu, ua, ref, lo, n, X, S):  # type: ignore[no-untyped-def]
-    """Vehicles lo .. lo + n - 1 into the lanes (X, S of the lanes law); lanes beyond n repeat
-    vehicle lo (finite inputs; their results are not used)."""
+def lanes_in(cs, eta, nu, ua, ref, lo, n, X, S):  # type: ignore[no-untyped-def]
+    """Vehicles lo .. lo + n - 1 into the lanes (X, S of the lanes law), before a run of
+    sub-steps; lanes beyond n repeat vehicle lo (finite inputs; their results are not used)."""
     L = LANES
     for j in range(L):
         b = lo + (j if j < n else 0)
@@ -228,12 +236,31 @@ def _lanes_in(cs, eta, nu, ua, ref, lo, n, X, S):  # type: ignore[no-untyped-def
             S[i * L + j] = cs[b, i]
         for i in range(N_REF):
             X[(LX_REF + i) * L + j] = ref[b, i]
-        for i in range(6):
-            X[(LX_ETA + i) * L + j] = eta[b, i]
-            X[(LX_NU + i) * L + j] = nu[b, i]
-        for i in range(3):
-            X[(LX_UA + i) * L + j] = ua[b, i]
-            X[(LX_VW + i) * L + j] = 0.0
+        lane_vehicle_in(X, j, eta[b], nu[b], ua[b], 0.0, 0.0, 0.0)
+
+
+@njit(cache=True, inline="always")
+def lane_vehicle_in(X, j, e, v, a, vn, ve, vd):  # type: ignore[no-untyped-def]
+    """Lane j's sub-step inputs: pose e, velocity v, actuators a and the ADCP reading (vn, ve,
+    vd) [m/s]."""
+    L = LANES
+    for i in range(6):
+        X[(LX_ETA + i) * L + j] = e[i]
+        X[(LX_NU + i) * L + j] = v[i]
+    for i in range(3):
+        X[(LX_UA + i) * L + j] = a[i]
+    X[LX_VW * L + j] = vn
+    X[(LX_VW + 1) * L + j] = ve
+    X[(LX_VW + 2) * L + j] = vd
+
+
+@njit(cache=True, inline="always")
+def lanes_state_out(S, cs, lo, n):  # type: ignore[no-untyped-def]
+    """The lanes' controller state back into rows lo .. lo + n - 1 of ``cs``."""
+    L = LANES
+    for j in range(n):
+        for i in range(N_CS_LANES):
+            cs[lo + j, i] = S[i * L + j]
 
 
 @njit(inline="always")
@@ -252,7 +279,7 @@ def _lane_chunk(lanes, cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt,
     X, S, U = sc[_SC_X:_SC_S], sc[_SC_S:_SC_U], sc[_SC_U:_SC_T]
     T, kn = sc[_SC_T:_SC_KN], sc[_SC_KN:_SC_VW]  # each lane's attitude cos/sin; its knots
     idx, idy = _exact_inverse(grid[2]), _exact_inverse(grid[3])
-    _lanes_in(cs, eta, nu, ua, ref, lo, n, X, S)
+    lanes_in(cs, eta, nu, ua, ref, lo, n, X, S)
     for j in range(n):
         b = lo + j
         sea, e = seas[b // n_auvs], eta[b]
@@ -273,14 +300,8 @@ def _lane_chunk(lanes, cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt,
                                         work[j], kn, 7 * j)
             o = _SC_VW + 3 * j
             sc[o], sc[o + 1], sc[o + 2] = vn, ve, vd
-            for i in range(6):
-                X[(LX_ETA + i) * L + j] = e[i]
-                X[(LX_NU + i) * L + j] = v[i]
-            for i in range(3):
-                X[(LX_UA + i) * L + j] = ua[b, i]
-            X[LX_VW * L + j] = vn + noise[b, k, 0]
-            X[(LX_VW + 1) * L + j] = ve + noise[b, k, 1]
-            X[(LX_VW + 2) * L + j] = vd + noise[b, k, 2]
+            lane_vehicle_in(X, j, e, v, ua[b], vn + noise[b, k, 0], ve + noise[b, k, 1],
+                            vd + noise[b, k, 2])
         lanes(cp, X, S, U, dt, n, R)
         for j in range(n):
             b = lo + j
@@ -294,10 +315,9 @@ def _lane_chunk(lanes, cp, cs, p, seas, n_auvs, eta, nu, ua, ref, noise, t0, dt,
             T[t], T[t + 1], T[t + 2], T[t + 3], T[t + 4], T[t + 5] = c1, s1, c2, s2, c3, s3
             _log_substep(b, k, e, v, a, vw, c1, s1, c2, s2, c3, s3, depth, grid, idx, idy,
                          log_eta, log_nu, log_ua, log_vw, log_speed, log_alt)
+    lanes_state_out(S, cs, lo, n)
     for j in range(n):
         b = lo + j
-        for i in range(N_CS_LANES):
-            cs[b, i] = S[i * L + j]
         for i in range(3):
             vw_meas[b, i] = X[(LX_VW + i) * L + j]  # the last sub-step's ADCP reading
         diverged[b] = not _finite_pose(eta[b])
