@@ -117,6 +117,7 @@ def _check(fast: dict[str, np.ndarray], ref: dict[str, np.ndarray], nan: bool) -
 
 
 @pytest.mark.parametrize("nan", [False, True])
+# 64 >= PARALLEL_ROWS: data_collection_step_parallel; the others the serial kernel
 @pytest.mark.parametrize(("n_envs", "n_auvs"), [(1, 2), (2, 3), (7, 1), (64, 2), (5, 9)])
 def test_compiled_step_equals_numpy_step(n_envs: int, n_auvs: int, nan: bool) -> None:
     """Every output of the compiled step (state, events, each reward term, the reward, the

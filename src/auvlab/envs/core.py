@@ -1125,7 +1125,8 @@ class DataCollectionCore(BatchedCore):
         :func:`~auvlab.tasks.data_collection.add_arrivals` draws them: in the same call for
         fewer than ``PARALLEL_ROWS`` environments
         (:func:`~auvlab.envs.kernels.data_collection_step_drawing`), else by the threaded
-        :func:`~auvlab.envs.draws.poisson_rows`."""
+        :func:`~auvlab.envs.draws.poisson_rows` and the step on numba's threads
+        (:func:`~auvlab.tasks.kernels.data_collection_step_parallel`, the same bits)."""
         cfg, st, m = self.cfg, self.state, self.metrics
         c, w = self._step_constants
         nodes, mc = st.nodes, m.common
@@ -1140,8 +1141,9 @@ class DataCollectionCore(BatchedCore):
                                                    nodes.buffers, *rest)
         if not ok:  # (a mean NumPy refuses: its own draw raises the error)
             arrivals = rng.poisson(nodes.rates * cfg.rl_step_s)
-            out = tk.data_collection_step(nodes.positions, nodes.rates, nodes.buffers, arrivals,
-                                          *rest)
+            kern = (tk.data_collection_step if self.n_envs < PARALLEL_ROWS
+                    else tk.data_collection_step_parallel)
+            out = kern(nodes.positions, nodes.rates, nodes.buffers, arrivals, *rest)
         state, events, terms, reward, metrics, weighted, feat = tk.unpack_step(nodes, out)
         self._features = (state, events, feat)
         return state, events, terms, reward, metrics, weighted

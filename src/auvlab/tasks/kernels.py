@@ -58,7 +58,8 @@ from auvlab.tasks.data_collection import (
 from auvlab.tasks.energy import EnergyParams
 from auvlab.tasks.metrics import CommonMetrics
 
-__all__ = ["TERM_NAMES", "step_constants", "data_collection_step", "unpack_step", "auv_contact",
+__all__ = ["TERM_NAMES", "step_constants", "data_collection_step",
+           "data_collection_step_parallel", "unpack_step", "auv_contact",
            "drag_fit_constants", "drag_fit_power", "drag_fit_power_parallel"]
 
 TERM_NAMES: tuple[str, ...] = tuple(k for k in RewardWeights.model_fields if k != "scale")
@@ -346,6 +347,50 @@ def _metrics(e, i, power, altitude, positions, contact, m_energy, m_danger, m_di
 
 
 @njit(**_NJ)
+def _step_blocks(E, M, N):  # type: ignore[no-untyped-def]
+    """:func:`data_collection_step`'s output blocks for E environments, M nodes, N AUVs."""
+    return (np.empty((E, M)), np.zeros((N_F, E, N)), np.empty((5, E, N), np.int64),
+            np.zeros((2, E, N), np.bool_), np.empty((2, E)), np.empty((2, E), np.int64),
+            np.empty((E, N, 3)))
+
+
+@njit(**_NJ)
+def _step_env(e, node_pos, rates, buffers_in, arrivals, targets_in, hover_in, time_in, start,  # type: ignore[no-untyped-def]
+              end, seabed_end, power_w, power, altitude, positions, culprits, contact, m_time,
+              m_energy, m_danger, m_dist, m_coll, m_served, m_over, c, w, out, fill, row, score,
+              seg):
+    """Environment e of :func:`data_collection_step` into its blocks ``out`` (fill, row,
+    score, seg: scratch of N, N, M and K items)."""
+    buffers, f, ii, b, fe, ie, feat = out
+    cap = c[1]
+    M, N = rates.shape[1], targets_in.shape[1]
+    n_over = 0  # (1) arrivals, clamped at capacity
+    for j in range(M):
+        v = buffers_in[e, j] + np.float64(arrivals[e, j])
+        if v > cap:
+            n_over += 1
+        buffers[e, j] = _min(v, cap)
+    any_retarget = _serve(e, node_pos, buffers, targets_in, hover_in, end, c, f, ii, b, fill)
+    for i in range(N):  # served buffers empty after every fill was read
+        if b[B_SERVED, e, i]:
+            buffers[e, targets_in[e, i]] = 0.0
+    if any_retarget:  # (4)
+        _retarget(e, node_pos, rates, buffers, end, c, ii, b, score)
+    fe[0, e] = time_in[e] + c[0]
+    for i in range(N):
+        _terms(e, i, node_pos, targets_in, start, end, seabed_end, power_w, culprits, c, w,
+               f, b, row)
+        _metrics(e, i, power, altitude, positions, contact, m_energy, m_danger, m_dist,
+                 m_coll, m_served, c, f, ii, b, seg)
+        feat[e, i, 0] = 2.0 * (buffers[e, ii[I_TARGETS, e, i]] / cap) - 1.0
+        feat[e, i, 1] = 1.0 if f[F_HOVER, e, i] > 0.0 else -1.0
+        feat[e, i, 2] = 2.0 * np.float64(n_over) / M - 1.0
+    fe[1, e] = m_time[e] + c[20]
+    ie[0, e] = n_over
+    ie[1, e] = m_over[e] + n_over
+
+
+@njit(**_NJ)
 def data_collection_step(node_pos, rates, buffers_in, arrivals, targets_in, hover_in, time_in,  # type: ignore[no-untyped-def]
                          start, end, seabed_end, power_w, power, altitude, positions, culprits,
                          contact, m_time, m_energy, m_danger, m_dist, m_coll, m_served, m_over,
@@ -374,46 +419,33 @@ def data_collection_step(node_pos, rates, buffers_in, arrivals, targets_in, hove
         state's :func:`~auvlab.tasks.data_collection.task_features`. :func:`unpack_step` turns
         them into the numpy functions' dataclasses.
     """
-    cap = c[1]
-    E, M = rates.shape
-    N = targets_in.shape[1]
-    buffers = np.empty((E, M))
-    f = np.zeros((N_F, E, N))
-    ii = np.empty((5, E, N), np.int64)
-    b = np.zeros((2, E, N), np.bool_)
-    fe = np.empty((2, E))
-    ie = np.empty((2, E), np.int64)
-    feat = np.empty((E, N, 3))
-    fill = np.empty(N)
-    row = np.empty(N)
-    score = np.empty(M)
-    seg = np.empty(power.shape[2])
-    for e in range(E):
-        n_over = 0  # (1) arrivals, clamped at capacity
-        for j in range(M):
-            v = buffers_in[e, j] + np.float64(arrivals[e, j])
-            if v > cap:
-                n_over += 1
-            buffers[e, j] = _min(v, cap)
-        any_retarget = _serve(e, node_pos, buffers, targets_in, hover_in, end, c, f, ii, b, fill)
-        for i in range(N):  # served buffers empty after every fill was read
-            if b[B_SERVED, e, i]:
-                buffers[e, targets_in[e, i]] = 0.0
-        if any_retarget:  # (4)
-            _retarget(e, node_pos, rates, buffers, end, c, ii, b, score)
-        fe[0, e] = time_in[e] + c[0]
-        for i in range(N):
-            _terms(e, i, node_pos, targets_in, start, end, seabed_end, power_w, culprits, c, w,
-                   f, b, row)
-            _metrics(e, i, power, altitude, positions, contact, m_energy, m_danger, m_dist,
-                     m_coll, m_served, c, f, ii, b, seg)
-            feat[e, i, 0] = 2.0 * (buffers[e, ii[I_TARGETS, e, i]] / cap) - 1.0
-            feat[e, i, 1] = 1.0 if f[F_HOVER, e, i] > 0.0 else -1.0
-            feat[e, i, 2] = 2.0 * np.float64(n_over) / M - 1.0
-        fe[1, e] = m_time[e] + c[20]
-        ie[0, e] = n_over
-        ie[1, e] = m_over[e] + n_over
-    return buffers, f, ii, b, fe, ie, feat
+    out = _step_blocks(rates.shape[0], rates.shape[1], targets_in.shape[1])
+    N, M, K = targets_in.shape[1], rates.shape[1], power.shape[2]
+    fill, row, score, seg = np.empty(N), np.empty(N), np.empty(M), np.empty(K)
+    for e in range(rates.shape[0]):
+        _step_env(e, node_pos, rates, buffers_in, arrivals, targets_in, hover_in, time_in,
+                  start, end, seabed_end, power_w, power, altitude, positions, culprits,
+                  contact, m_time, m_energy, m_danger, m_dist, m_coll, m_served, m_over, c, w,
+                  out, fill, row, score, seg)
+    return out
+
+
+# a twin, not one body compiled twice: numba's disk cache does not key on parallel=True
+@njit(cache=True, error_model="numpy", parallel=True)
+def data_collection_step_parallel(node_pos, rates, buffers_in, arrivals, targets_in, hover_in,  # type: ignore[no-untyped-def]
+                                  time_in, start, end, seabed_end, power_w, power, altitude,
+                                  positions, culprits, contact, m_time, m_energy, m_danger,
+                                  m_dist, m_coll, m_served, m_over, c, w):
+    """:func:`data_collection_step` with the environments on numba's threads (each its own
+    scratch; every environment's arithmetic is its own, so the same bits)."""
+    out = _step_blocks(rates.shape[0], rates.shape[1], targets_in.shape[1])
+    N, M, K = targets_in.shape[1], rates.shape[1], power.shape[2]
+    for e in prange(rates.shape[0]):
+        _step_env(e, node_pos, rates, buffers_in, arrivals, targets_in, hover_in, time_in,
+                  start, end, seabed_end, power_w, power, altitude, positions, culprits,
+                  contact, m_time, m_energy, m_danger, m_dist, m_coll, m_served, m_over, c, w,
+                  out, np.empty(N), np.empty(N), np.empty(M), np.empty(K))
+    return out
 
 
 @njit(cache=True)
