@@ -40,7 +40,20 @@ from auvlab.sim.vehicle.remus100 import (
 )
 
 __all__ = ["ClosedLoopLog", "closed_loop_kernels", "run_closed_loop",
-           "run_closed_loop_reference", "draw_adcp_noise"]
+           "run_closed_loop_reference", "draw_adcp_noise", "log_state"]
+
+
+@njit(cache=True, inline="always")
+def log_state(b, k, e, v, a, vw, log_eta, log_nu, log_ua, log_vw):  # type: ignore[no-untyped-def]
+    """Vehicle b's pose e, velocity v, actuators a and water velocity vw after sub-step k into
+    the (B, n_sub, 6 or 3) logs, by index (no views)."""
+    for i in range(6):
+        log_eta[b, k, i] = e[i]
+        log_nu[b, k, i] = v[i]
+    for i in range(3):
+        log_ua[b, k, i] = a[i]
+        log_vw[b, k, i] = vw[i]
+
 
 # Not cached: numba's on-disk index for kernels keyed on a dispatcher-typed argument (the law)
 # raised "ReferenceError: underlying object has vanished" on save after the laws' code changed
@@ -67,13 +80,9 @@ def _vehicle_loop(law, cp, cs, p, sea, eta, nu, ua, ref, noise, t0, dt, n_sub, m
         law(cp, c, e, v, a, r, vm, dt, uc)
         substep(p, e, v, a, uc, vw, dt, method)
         if logging:
-            for i in range(6):
-                log_eta[b, k, i] = e[i]
-                log_nu[b, k, i] = v[i]
+            log_state(b, k, e, v, a, vw, log_eta, log_nu, log_ua, log_vw)
             for i in range(3):
-                log_ua[b, k, i] = a[i]
                 log_uc[b, k, i] = uc[i]
-                log_vw[b, k, i] = vw[i]
 
 
 @functools.cache

@@ -57,6 +57,7 @@ from auvlab.control.base import (
     REF_THETA,
     REF_Z,
 )
+from auvlab.control.closed_loop import log_state
 from auvlab.control.ideal import ideal_substep
 from auvlab.control.s_surface import (
     LANES,
@@ -153,12 +154,7 @@ def _log_substep(b, k, e, v, a, vw, c1, s1, c2, s2, c3, s3, depth, grid, idx, id
     """Vehicle b's logs of sub-step k (the kernels' ``log_*`` arrays, indexed, not viewed): the
     state after it, the flow it used, the speed through the water and the altitude (given
     cos/sin of the new attitude)."""
-    for i in range(6):
-        le[b, k, i] = e[i]
-        ln[b, k, i] = v[i]
-    for i in range(3):
-        la[b, k, i] = a[i]
-        lv[b, k, i] = vw[i]
+    log_state(b, k, e, v, a, vw, le, ln, la, lv)
     ls[b, k] = _speed_through_water(c1, s1, c2, s2, c3, s3, v, vw)
     lh[b, k] = bilinear_depth(depth, grid[0], grid[1], grid[2], grid[3], e[0], e[1], idx,
                            idy) - e[2]
