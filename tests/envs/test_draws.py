@@ -79,7 +79,7 @@ def test_a_zero_uniform_is_rejected_as_numpy_does() -> None:
 
     seq = iter([0.0, 0.5] + [0.25, 0.5] * 1000)
     cb = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_void_p)(lambda _state: next(seq))
-    k = _poisson(ctypes.cast(cb, ctypes.c_void_p).value, 0, 20.0)
+    k = _poisson(ctypes.cast(cb, ctypes.c_void_p).value, 0, 0, 20.0)
     assert k >= 0
 
 
@@ -287,3 +287,19 @@ def test_standard_normal_row_refuses_what_it_cannot_fill() -> None:
     ro = np.broadcast_to(np.zeros(6), (2, 6))
     with pytest.raises(TypingError):
         standard_normal_row(NORMAL_FILL_ADDRESS, g.bitgen, ro, 0)
+
+
+def test_pcg64_uniforms_inline_and_other_generators_through_the_pointer() -> None:
+    """NumPy's default PCG64 is drawn inline (its state's address is kept), PCG64DXSM and the
+    others through ``next_double``; both give NumPy's counts and leave NumPy's states."""
+    from auvlab.envs.draws import _PCG64_INLINE, RowGenerators
+
+    assert _PCG64_INLINE  # this NumPy's PCG64 state layout is the one the inline step reads
+    kinds = [np.random.PCG64, np.random.PCG64DXSM, np.random.Philox, np.random.PCG64]
+    ours = [np.random.Generator(k(600 + i)) for i, k in enumerate(kinds)]
+    ref = [np.random.Generator(k(600 + i)) for i, k in enumerate(kinds)]
+    rows = RowGenerators(ours)
+    assert [bool(a) for a in rows.pcg64] == [True, False, False, True]
+    lam = np.array([[0.3, 4.0, 9.0, 12.0, 80.0]] * 4)
+    _assert_poisson_as_numpy(rows, ref, lam, np.ones(4, dtype=bool), rounds=400)
+    assert ours[0].bit_generator.state == ref[0].bit_generator.state

@@ -1136,7 +1136,7 @@ class DataCollectionCore(BatchedCore):
         ok = False
         if isinstance(rng, _RowGenerators) and self.n_envs < PARALLEL_ROWS:
             g = rng.gens
-            ok, out = data_collection_step_drawing(g.next_double, g.state, rng.active,
+            ok, out = data_collection_step_drawing(g.next_double, g.state, g.pcg64, rng.active,
                                                    cfg.rl_step_s, nodes.positions, nodes.rates,
                                                    nodes.buffers, *rest)
         if not ok:  # (a mean NumPy refuses: its own draw raises the error)

@@ -14,7 +14,11 @@ generating Poisson random variables", Insurance: Mathematics and Economics 12, 3
 with NumPy's constants and its Stirling-series ``random_loggam``. Same uniforms, the same libm
 ``exp``/``log``, the same operation order and no fast-math, so the counts and the generators'
 states afterwards are bit-identical to NumPy's (tests/envs/test_draws.py). Invalid ``lam``
-(negative, NaN, beyond NumPy's limit) goes to NumPy itself, for its error message.
+(negative, NaN, beyond NumPy's limit) goes to NumPy itself, for its error message. For NumPy's
+default bit generator, PCG64, the uniforms are not fetched through its ``next_double`` pointer
+but computed inline (:func:`_pcg64_next_double`: the 128-bit LCG step and the XSL-RR output
+that define PCG64, on the generator's own state in place), which halves the draws' cost; other
+bit generators go through the pointer.
 
 :func:`standard_normal_rows` is the sensor-noise counterpart: row ``e`` gets what
 ``gens[e].standard_normal(out=row)`` would give. It does not port NumPy's ziggurat; it calls
@@ -75,6 +79,70 @@ _LOGGAM_A = np.array([8.333333333333333e-02, -2.777777777777778e-03, 7.936507936
                       -1.39243221690590e+00])
 
 
+#: PCG64's 128-bit LCG multiplier (O'Neill's PCG_DEFAULT_MULTIPLIER_128, which NumPy's PCG64
+#: uses: ``numpy/random/src/pcg64/pcg64.h``).
+_PCG64_MULT = (2549297995355413924 << 64) + 4865540595714422341
+
+
+@intrinsic
+def _pcg64_next_double(typingctx, addr):  # type: ignore[no-untyped-def]
+    """PCG64's ``next_double`` on the 128-bit state and increment at ``addr`` (four uint64:
+    state low, high, increment low, high; :func:`_pcg64_address`), advancing it in place.
+
+    The step is ``state = state * _PCG64_MULT + inc`` (mod 2^128), the output XSL-RR:
+    ``rotr64(high ^ low, state >> 122)``, and the double its top 53 bits over 2^53, as in
+    NumPy's ``pcg64_next_double``; inline, so that the state can stay in registers along a
+    Poisson product instead of a call through a pointer per uniform (1.9x on the draws).
+    """
+    sig = types.float64(types.int64)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        i128, i64 = ir.IntType(128), ir.IntType(64)
+        p = builder.inttoptr(args[0], i128.as_pointer())
+        inc_p = builder.gep(p, [ir.Constant(ir.IntType(32), 1)])
+        state = builder.add(builder.mul(builder.load(p, align=8), ir.Constant(i128, _PCG64_MULT)),
+                            builder.load(inc_p, align=8))
+        builder.store(state, p, align=8)
+        x = builder.xor(builder.trunc(builder.lshr(state, ir.Constant(i128, 64)), i64),
+                        builder.trunc(state, i64))
+        rot = builder.trunc(builder.lshr(state, ir.Constant(i128, 122)), i64)
+        left = builder.and_(builder.sub(ir.Constant(i64, 0), rot), ir.Constant(i64, 63))
+        out = builder.or_(builder.lshr(x, rot), builder.shl(x, left))
+        d = builder.uitofp(builder.lshr(out, ir.Constant(i64, 11)), ir.DoubleType())
+        return builder.fmul(d, ir.Constant(ir.DoubleType(), 1.0 / 9007199254740992.0))
+
+    return sig, codegen
+
+
+def _pcg64_words(bg: np.random.BitGenerator) -> tuple[int, int]:
+    """(address of a PCG64's 128-bit state and increment, its first four uint64 as one int):
+    NumPy's ``pcg64_state`` starts with a pointer to them."""
+    inner = ctypes.cast(bg.ctypes.state_address, ctypes.POINTER(ctypes.c_void_p))[0] or 0
+    w = ctypes.cast(inner, ctypes.POINTER(ctypes.c_uint64))
+    return inner, w[0] | w[1] << 64 | w[2] << 128 | w[3] << 192
+
+
+def _pcg64_layout_ok() -> bool:
+    """Whether this NumPy keeps PCG64's state as :func:`_pcg64_next_double` reads it (native
+    128-bit integers, state then increment): checked on a fresh generator against the state
+    NumPy reports."""
+    bg = np.random.PCG64(20261225)
+    st = bg.state["state"]
+    addr, words = _pcg64_words(bg)
+    return bool(addr) and words == st["state"] | st["inc"] << 128
+
+
+_PCG64_INLINE = _pcg64_layout_ok()
+
+
+def _pcg64_address(bg: np.random.BitGenerator) -> int:
+    """The address :func:`_pcg64_next_double` takes for a PCG64 (exactly that class), else 0
+    (the draws then call the bit generator's ``next_double``)."""
+    if type(bg) is not np.random.PCG64 or not _PCG64_INLINE:
+        return 0
+    return _pcg64_words(bg)[0]
+
+
 @intrinsic
 def _next_double(typingctx, fn, state):  # type: ignore[no-untyped-def]
     """Call the bit generator's ``double next_double(void *state)`` given both as addresses."""
@@ -110,9 +178,16 @@ def _loggam(x: float) -> float:
     return gl
 
 
+@njit(cache=True, inline="always")
+def _uniform(fn: int, st: int, pcg: int) -> float:
+    """The next double of a generator: inline PCG64 where ``pcg`` is its state's address,
+    else its ``next_double`` ``fn`` on state ``st``."""
+    return _pcg64_next_double(pcg) if pcg != 0 else _next_double(fn, st)
+
+
 @njit(cache=True, error_model="numpy")
-def _poisson(fn: int, st: int, lam: float) -> int:
-    """One draw, NumPy's ``random_poisson`` step for step."""
+def _poisson(fn: int, st: int, pcg: int, lam: float) -> int:
+    """One draw, NumPy's ``random_poisson`` step for step (uniforms by :func:`_uniform`)."""
     if lam == 0.0:  # no draw
         return 0
     if lam < _MULT_MAX:  # multiplication method
@@ -120,7 +195,7 @@ def _poisson(fn: int, st: int, lam: float) -> int:
         x = 0
         prod = 1.0
         while True:
-            prod *= _next_double(fn, st)
+            prod *= _uniform(fn, st, pcg)
             if prod > enlam:
                 x += 1
             else:
@@ -133,8 +208,8 @@ def _poisson(fn: int, st: int, lam: float) -> int:
     invalpha = 1.1239 + 1.1328 / (b - 3.4)
     vr = 0.9277 - 3.6224 / (b - 2.0)
     while True:
-        u = _next_double(fn, st) - 0.5
-        v = _next_double(fn, st)
+        u = _uniform(fn, st, pcg) - 0.5
+        v = _uniform(fn, st, pcg)
         us = 0.5 - abs(u)
         k = int(math.floor((2.0 * a / us + b) * u + lam + 0.43))
         if us >= 0.07 and v <= vr:
@@ -158,28 +233,28 @@ def valid_means(lam, active):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def poisson_row(fns, states, lam, out, e):  # type: ignore[no-untyped-def]
+def poisson_row(fns, states, pcgs, lam, out, e):  # type: ignore[no-untyped-def]
     """Row ``e`` of ``out`` as ``Generator.poisson(lam[e])`` of the generator whose
-    ``next_double`` and state addresses are ``fns[e]``, ``states[e]`` (compiled callers: the
-    means must be :func:`valid_means`)."""
+    ``next_double``, state and PCG64 state addresses are ``fns[e]``, ``states[e]``, ``pcgs[e]``
+    (:class:`RowGenerators`; compiled callers: the means must be :func:`valid_means`)."""
     for i in range(lam.shape[1]):
-        out[e, i] = _poisson(fns[e], states[e], lam[e, i])
+        out[e, i] = _poisson(fns[e], states[e], pcgs[e], lam[e, i])
 
 
 # two functions, not one compiled twice: numba's disk cache does not key on parallel=True
 # (see auvlab.envs.kernels._sonar_parallel)
 @njit(cache=True, error_model="numpy")
-def _poisson_rows_serial(fns, states, lam, active, out):  # type: ignore[no-untyped-def]
+def _poisson_rows_serial(fns, states, pcgs, lam, active, out):  # type: ignore[no-untyped-def]
     for e in range(lam.shape[0]):
         if active[e]:
-            poisson_row(fns, states, lam, out, e)
+            poisson_row(fns, states, pcgs, lam, out, e)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _poisson_rows_parallel(fns, states, lam, active, out):  # type: ignore[no-untyped-def]
+def _poisson_rows_parallel(fns, states, pcgs, lam, active, out):  # type: ignore[no-untyped-def]
     for e in prange(lam.shape[0]):
         if active[e]:
-            poisson_row(fns, states, lam, out, e)
+            poisson_row(fns, states, pcgs, lam, out, e)
 
 
 def _pick(serial: Any, parallel: Any, gens: RowGenerators, rows: NDArray[np.int64]) -> Any:
@@ -234,10 +309,12 @@ class RowGenerators(Sequence[np.random.Generator]):
     def __init__(self, gens: Sequence[np.random.Generator]) -> None:
         self._gens = list(gens)
         n = len(self._gens)
-        #: ``next_double`` function, bit-generator state and ``bitgen_t`` addresses per row.
+        #: ``next_double`` function, bit-generator state and ``bitgen_t`` addresses per row,
+        #: and the PCG64 state's for an inline PCG64 (0 for other bit generators).
         self.next_double = np.zeros(n, dtype=np.int64)
         self.state = np.zeros(n, dtype=np.int64)
         self.bitgen = np.zeros(n, dtype=np.int64)
+        self.pcg64 = np.zeros(n, dtype=np.int64)
         self._distinct: bool | None = None
         for e, g in enumerate(self._gens):
             self._look_up(e, g)
@@ -248,6 +325,7 @@ class RowGenerators(Sequence[np.random.Generator]):
         c = bg.ctypes  # NumPy caches the ctypes view per bit generator
         self.state[e] = c.state_address
         self.bitgen[e] = c.bit_generator.value
+        self.pcg64[e] = _pcg64_address(bg)
 
     def __reduce__(self) -> tuple[type[RowGenerators], tuple[list[np.random.Generator]]]:
         # copy/pickle the generators, never the addresses (they would point at the originals')
@@ -273,8 +351,8 @@ class RowGenerators(Sequence[np.random.Generator]):
             return self
         out = RowGenerators.__new__(RowGenerators)
         out._gens = [self._gens[e] for e in rows]
-        out.next_double, out.state, out.bitgen = (self.next_double[rows], self.state[rows],
-                                                  self.bitgen[rows])
+        out.next_double, out.state, out.bitgen, out.pcg64 = (
+            self.next_double[rows], self.state[rows], self.bitgen[rows], self.pcg64[rows])
         out._distinct = None
         return out
 
@@ -320,7 +398,7 @@ def poisson_rows(gens: Sequence[np.random.Generator], lam: NDArray[np.float64],
     g = _rows_of(gens)
     res = out.reshape(flat.shape)
     _pick(_poisson_rows_serial, _poisson_rows_parallel, g, rows)(
-        g.next_double, g.state, flat, active, res)
+        g.next_double, g.state, g.pcg64, flat, active, res)
     return out
 
 

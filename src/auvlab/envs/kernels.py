@@ -824,14 +824,15 @@ def _finite_clip(v):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, error_model="numpy")
-def data_collection_step_drawing(next_double, states, active, rl_step_s, node_pos, rates,  # type: ignore[no-untyped-def]
+def data_collection_step_drawing(next_double, states, pcgs, active, rl_step_s, node_pos, rates,  # type: ignore[no-untyped-def]
                                  *args):
     """The Poisson arrivals (:func:`~auvlab.envs.draws.poisson_rows`, one row after another),
     then :func:`auvlab.tasks.kernels.data_collection_step` on them, in one call: for a few
     environments the draw's Python wrapper cost more than the draw (~20 µs for one).
 
     Args:
-        next_double, states: the rows' :class:`~auvlab.envs.draws.RowGenerators` addresses.
+        next_double, states, pcgs: the rows' :class:`~auvlab.envs.draws.RowGenerators`
+            addresses (``next_double``, ``state``, ``pcg64``).
         active: (E,) rows that draw (the others get no arrivals).
         rl_step_s: the RL step [s]; the means are ``rates · rl_step_s``.
         node_pos, rates, *args: :func:`~auvlab.tasks.kernels.data_collection_step`'s arguments
@@ -848,7 +849,7 @@ def data_collection_step_drawing(next_double, states, active, rl_step_s, node_po
     if ok:
         for e in range(lam.shape[0]):
             if active[e]:
-                poisson_row(next_double, states, lam, arrivals, e)
+                poisson_row(next_double, states, pcgs, lam, arrivals, e)
     return ok, data_collection_step(node_pos, rates, args[0], arrivals, *args[1:])
 
 
