@@ -242,3 +242,55 @@ def test_few_points_run_serially_with_the_same_bits() -> None:
     few = np.concatenate([water_velocity_batch(sea.packed, np.ascontiguousarray(pos[i:i + 3]), 12.5)
                           for i in range(0, len(pos), 3)])  # serial, 3 points at a time
     np.testing.assert_array_equal(few, many)
+
+
+def _newton_whole_array(omega: np.ndarray, h: float, g: float = 9.81) -> np.ndarray:
+    """The dispersion solve as it ran before rows: the whole array iterates until every
+    element has converged (the bits ``solve_dispersion`` must keep)."""
+    w2 = omega**2
+    k = (w2 / g) / np.sqrt(np.tanh(w2 * h / g))
+    for _ in range(50):
+        th = np.tanh(k * h)
+        res = g * k * th - w2
+        if (np.abs(res) <= 1e-13 * w2).all():
+            break
+        k = k - res / (g * th + g * k * h * (1.0 - th * th))
+    return k
+
+
+def test_dispersion_rows_each_solved_on_its_own() -> None:
+    """Rows that converge after different numbers of Newton steps (deep and shallow water, low
+    and high frequencies) get exactly what each row alone gets, and solve_dispersion keeps the
+    whole-array iteration's bits."""
+    from auvlab.sim.sea.waves import solve_dispersion_rows
+
+    rng = np.random.default_rng(3)
+    omega = np.stack([rng.uniform(0.05, 0.2, 12), rng.uniform(1.0, 6.0, 12),
+                      rng.uniform(0.3, 0.9, 12), np.full(12, 0.6283)])
+    for h in (5.0, 45.0, 400.0):
+        rows = solve_dispersion_rows(omega, h)
+        for r in range(omega.shape[0]):
+            alone = solve_dispersion(omega[r], h)
+            np.testing.assert_array_equal(rows[r], alone)
+            np.testing.assert_array_equal(alone, _newton_whole_array(omega[r], h))
+    np.testing.assert_array_equal(solve_dispersion(omega, 45.0), _newton_whole_array(omega, 45.0))
+
+
+@pytest.mark.parametrize("preset", ["calm", "es", "ves"])
+def test_seas_realised_together_equal_one_at_a_time(preset: str) -> None:
+    """realise_seas of several draws: each sea (components and packed array) is build_sea's
+    from the same generator, bit for bit, and the generators end where build_sea leaves them."""
+    from auvlab.sim.sea.states import build_sea, draw_sea, realise_seas, sea_preset
+
+    cfg = sea_preset(preset)
+    gens = [np.random.default_rng(50 + i) for i in range(5)]
+    together = realise_seas(cfg, 37.5, [draw_sea(cfg, g) for g in gens])
+    for i, sea in enumerate(together):
+        ref_gen = np.random.default_rng(50 + i)
+        alone = build_sea(cfg, 37.5, ref_gen)
+        np.testing.assert_array_equal(sea.packed, alone.packed)
+        assert (sea.waves is None) == (alone.waves is None)
+        if sea.waves is not None:
+            for f in ("freq", "omega", "k", "theta", "amp", "phase"):
+                np.testing.assert_array_equal(getattr(sea.waves, f), getattr(alone.waves, f))
+        assert gens[i].random() == ref_gen.random()

@@ -79,7 +79,7 @@ from auvlab.envs.kernels import (
 from auvlab.errors import ConfigError
 from auvlab.sim.gnc import euler_to_quaternion
 from auvlab.sim.sea.kernels import water_velocity_batch, wave_work_size
-from auvlab.sim.sea.states import Sea, build_sea, sea_preset
+from auvlab.sim.sea.states import Sea, draw_sea, realise_seas, sea_preset
 from auvlab.sim.sensors.imu import quaternion_multiply
 from auvlab.sim.sensors.sonar import beam_directions
 from auvlab.sim.sensors.usbl import Usbl, slant_range
@@ -441,22 +441,20 @@ class BatchedCore:
             self.rngs[e] = g
         starts = []
         task_parts = []
-        seas = []
-        for e in rows:
+        sea_draws = []
+        for e in rows:  # each environment's draws in its order: task, sea, headings
             g = self.rngs[e]
             part, start = self._task_reset(g)
             task_parts.append(part)
-            starts.append(start[0])
-            sea = build_sea(self.sea_cfg, self._mean_depth, g)
-            seas.append(sea)
+            sea_draws.append(draw_sea(self.sea_cfg, g))
             heading = np.pi * (2.0 * g.random(self.n_auvs) - 1.0)
-            starts[-1] = np.concatenate([start[0], heading[:, None]], axis=-1)
-        packed = [s.packed for s in seas]
-        if self.seas.shape[1] != packed[0].shape[0]:
-            self.seas = np.zeros((self.n_envs, packed[0].shape[0]))
-        for e, s, pk in zip(rows, seas, packed, strict=True):
-            self.seas_obj[e] = s
-            self.seas[e] = pk
+            starts.append(np.concatenate([start[0], heading[:, None]], axis=-1))
+        seas = realise_seas(self.sea_cfg, self._mean_depth, sea_draws)
+        if self.seas.shape[1] != seas[0].packed.shape[0]:
+            self.seas = np.zeros((self.n_envs, seas[0].packed.shape[0]))
+        for e, sea in zip(rows, seas, strict=True):
+            self.seas_obj[e] = sea
+            self.seas[e] = sea.packed
         self._task_set_rows(rows, task_parts)
         N = self.n_auvs
         vidx = (rows[:, None] * N + np.arange(N)).reshape(-1)
@@ -476,12 +474,13 @@ class BatchedCore:
         self.pos_est[rows] = pos
         self.hold[rows] = pos
         for e in rows:
-            v = water_velocity_batch(self.seas[e], np.ascontiguousarray(
-                self.eta[e * N:(e + 1) * N, :3]), 0.0)
-            self.vw_obs[e * N:(e + 1) * N] = v
-            if not self.sensors.adcp.noiseless:
-                self.vw_obs[e * N:(e + 1) * N] += self.rngs[e].normal(
-                    0.0, self.sensors.adcp.noise_std, (N, 3))
+            self.vw_obs[e * N:(e + 1) * N] = water_velocity_batch(
+                self.seas[e], np.ascontiguousarray(self.eta[e * N:(e + 1) * N, :3]), 0.0)
+        if not self.sensors.adcp.noiseless:
+            # Generator.normal(0, s, (N, 3)) of each environment: 0 + s * standard normal
+            z = np.empty((rows.size, N * 3))
+            standard_normal_rows(self.rngs.take(rows), z, self._every[:rows.size])
+            self.vw_obs[vidx] += (0.0 + self.sensors.adcp.noise_std * z).reshape(-1, 3)
         obs = self._observe(rows, None)
         if self.record_env is not None and self.record_env in rows:
             self._record_start()

@@ -341,6 +341,8 @@ class RowGenerators(Sequence[np.random.Generator]):
         return iter(self._gens)
 
     def __setitem__(self, e: int, g: np.random.Generator) -> None:
+        if self._gens[e] is g:  # (an autoreset hands every row its own generator back)
+            return
         self._gens[e] = g
         self._look_up(e, g)
         self._distinct = None

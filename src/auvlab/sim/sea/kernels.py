@@ -114,6 +114,9 @@ def pack_sea(
 ) -> np.ndarray:
     """Pack wave components and a steady current into the float64 array the kernels read.
 
+    Every component argument may carry leading axes (broadcast against ``k``'s): then each
+    row is packed on its own, into a row of the result.
+
     Args:
         kx, ky: (n,) wavenumber components k cos(theta), k sin(theta) [rad/m].
         omega: (n,) angular frequencies [rad/s].
@@ -126,27 +129,28 @@ def pack_sea(
         current_bottom: steady current (north, east) at depth h [m/s]; None = uniform.
 
     Returns:
-        (:func:`packed_size` (n),) float64 array in the layout of this module's docstring.
+        (..., :func:`packed_size` (n)) float64 array in the layout of this module's docstring.
     """
-    n = int(np.asarray(k).shape[0])
-    cb = current_surface if current_bottom is None else current_bottom
-    sea = np.zeros(packed_size(n), dtype=np.float64)
-    sea[0] = n
-    sea[1] = h
-    sea[2], sea[3] = current_surface
-    sea[4] = cb[0] - current_surface[0]
-    sea[5] = cb[1] - current_surface[1]
-    sea[6] = 1.0 / h
-    sea[7] = LAYOUT_VERSION
     k = np.asarray(k, dtype=np.float64)
+    n = int(k.shape[-1])
+    cb = current_surface if current_bottom is None else current_bottom
+    sea = np.zeros(k.shape[:-1] + (packed_size(n),), dtype=np.float64)
+    sea[..., 0] = n
+    sea[..., 1] = h
+    sea[..., 2], sea[..., 3] = current_surface
+    sea[..., 4] = cb[0] - current_surface[0]
+    sea[..., 5] = cb[1] - current_surface[1]
+    sea[..., 6] = 1.0 / h
+    sea[..., 7] = LAYOUT_VERSION
     q = np.exp(-2.0 * k * h)
     inv = 1.0 / (1.0 - q)
     aw = np.asarray(amp, dtype=np.float64) * np.asarray(omega, dtype=np.float64)
     for r, vals in enumerate((kx, ky, omega, phase)):
-        sea[HEADER + r * n : HEADER + (r + 1) * n] = 0.5 * np.asarray(vals, dtype=np.float64)
-    f32 = sea[HEADER + N_ROWS * n :].view(np.float32)
+        sea[..., HEADER + r * n : HEADER + (r + 1) * n] = 0.5 * np.asarray(vals,
+                                                                           dtype=np.float64)
+    f32 = sea[..., HEADER + N_ROWS * n :].view(np.float32)  # (the last axis is contiguous)
     for r, vals in enumerate((k, q, aw * cos_theta * inv, aw * sin_theta * inv)):
-        f32[r * n : (r + 1) * n] = vals
+        f32[..., r * n : (r + 1) * n] = vals
     return sea
 
 

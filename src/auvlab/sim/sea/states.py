@@ -31,7 +31,7 @@ from auvlab.config import StrictModel
 from auvlab.errors import ConfigError
 from auvlab.sim.sea.currents import CurrentConfig, SteadyCurrent, make_current
 from auvlab.sim.sea.kernels import pack_sea, water_velocity_batch
-from auvlab.sim.sea.waves import WaveConfig, WaveField, make_wave_field
+from auvlab.sim.sea.waves import WaveConfig, WaveField, draw_wave_phases, wave_components
 
 __all__ = [
     "PRESETS",
@@ -39,6 +39,8 @@ __all__ = [
     "SeaConfig",
     "Sea",
     "build_sea",
+    "draw_sea",
+    "realise_seas",
     "sea_preset",
     "max_speed_statistic",
 ]
@@ -159,18 +161,33 @@ def build_sea(cfg: SeaConfig, depth: float, rng: np.random.Generator | None = No
     Returns:
         The :class:`Sea`.
     """
+    return realise_seas(cfg, depth, [draw_sea(cfg, rng)])[0]
+
+
+def draw_sea(cfg: SeaConfig, rng: np.random.Generator | None) -> Any:
+    """The random part of a sea, drawn from ``rng`` as :func:`build_sea` draws it (nothing in
+    a calm sea); :func:`realise_seas` turns a list of them into seas."""
+    return draw_wave_phases(cfg.waves, rng) if cfg.waves.enabled else None
+
+
+def realise_seas(cfg: SeaConfig, depth: float, draws: list[Any]) -> list[Sea]:
+    """One :class:`Sea` per :func:`draw_sea` result, computed together: each is what
+    :func:`build_sea` makes from that draw, bit for bit (an environment batch resets several
+    seas per step; one at a time cost ~65 us each, mostly numpy's per-call overhead)."""
     h = float(cfg.waves.reference_depth if cfg.waves.reference_depth is not None else depth)
     current = make_current(cfg.current, h, cfg.scale)
-    waves = make_wave_field(cfg.waves, h, rng, cfg.scale) if cfg.waves.enabled else None
-    if waves is None:
+    cs, cb = tuple(current.surface), tuple(current.bottom)
+    if not cfg.waves.enabled:
         z = np.zeros(0)
-        packed = pack_sea(z, z, z, z, z, z, z, z, h, tuple(current.surface),
-                          tuple(current.bottom))
-    else:
-        c, s = np.cos(waves.theta), np.sin(waves.theta)
-        packed = pack_sea(waves.k * c, waves.k * s, waves.omega, waves.phase, waves.amp, waves.k,
-                          c, s, h, tuple(current.surface), tuple(current.bottom))
-    return Sea(waves=waves, current=current, h=h, packed=packed)
+        return [Sea(waves=None, current=current, h=h,
+                    packed=pack_sea(z, z, z, z, z, z, z, z, h, cs, cb)) for _ in draws]
+    h, freq, omega, k, theta, amp, phase = wave_components(cfg.waves, h, draws, cfg.scale)
+    c, s = np.cos(theta), np.sin(theta)
+    packed = pack_sea(k * c, k * s, omega, phase, amp, k, c, s, h, cs, cb)
+    g = cfg.waves.g
+    return [Sea(waves=WaveField(freq=freq[r], omega=omega[r], k=k[r], theta=theta, amp=amp,
+                                phase=phase[r], h=h, g=g),
+                current=current, h=h, packed=packed[r]) for r in range(len(draws))]
 
 
 def max_speed_statistic(

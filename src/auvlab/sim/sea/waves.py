@@ -51,6 +51,9 @@ __all__ = [
     "dispersion_residual",
     "spectrum_m0",
     "make_wave_field",
+    "draw_wave_phases",
+    "make_wave_fields",
+    "wave_components",
 ]
 
 Array = NDArray[np.float64]
@@ -147,18 +150,33 @@ def solve_dispersion(omega: Array, h: float, g: float = 9.81) -> Array:
     Returns:
         k [rad/m], same shape as ``omega``.
     """
+    w = np.asarray(omega, dtype=np.float64)
+    return solve_dispersion_rows(w.reshape(1, -1), h, g).reshape(w.shape)
+
+
+def solve_dispersion_rows(omega: Array, h: float, g: float = 9.81) -> Array:
+    """:func:`solve_dispersion` of each row of ``omega`` (R, n) on its own: a row iterates until
+    its own residuals converge, so every row's k is what ``solve_dispersion(omega[r])`` gives,
+    bit for bit (the seas of the environments reset in one step are solved together).
+    """
     w2 = np.asarray(omega, dtype=np.float64) ** 2
     k = (w2 / g) / np.sqrt(np.tanh(w2 * h / g))
     tol = 1e-13 * w2
+    live = np.arange(w2.shape[0])  # rows still iterating
     # runs at every episode reset: g k is formed once per iteration and th**2 written th * th
     # (what numpy's power does for 2), so each Newton step is the same bits with fewer ufuncs
     for _ in range(50):
-        th = np.tanh(k * h)
-        gk = g * k
-        res = gk * th - w2
-        if (np.abs(res) <= tol).all():
+        every = live.size == w2.shape[0]
+        kl = k if every else k[live]
+        th = np.tanh(kl * h)
+        gk = g * kl
+        res = gk * th - (w2 if every else w2[live])
+        go = ~np.logical_and.reduce(np.abs(res) <= (tol if every else tol[live]), axis=1)
+        if not go.any():
             break
-        k = k - res / (g * th + gk * h * (1.0 - th * th))
+        if not go.all():
+            kl, th, gk, res, live = kl[go], th[go], gk[go], res[go], live[go]
+        k[live] = kl - res / (g * th + gk * h * (1.0 - th * th))
     return k
 
 
@@ -360,26 +378,62 @@ def make_wave_field(
     Raises:
         ConfigError: no generator and no ``cfg.seed``, or a non-positive depth.
     """
-    h = float(cfg.reference_depth if cfg.reference_depth is not None else depth)
-    if not h > 0.0:
-        raise ConfigError("sea.waves.reference_depth", f"water depth must be > 0 m, got {h}")
+    return make_wave_fields(cfg, depth, [draw_wave_phases(cfg, rng)], scale)[0]
+
+
+def draw_wave_phases(cfg: WaveConfig, rng: np.random.Generator | None) -> tuple[Array, Array]:
+    """The random part of a sea: (phases [rad], jitter in [0, 1) of each frequency in its bin),
+    each (n_freq, n_dir), drawn in that order from ``rng`` (from ``cfg.seed`` when set).
+
+    Raises:
+        ConfigError: no generator and no ``cfg.seed``.
+    """
     if cfg.seed is not None:
         rng = np.random.default_rng(cfg.seed)
     if rng is None:
         raise ConfigError("sea.waves.seed", "pass a np.random.Generator or set a fixed seed")
     nf, nd = cfg.n_freq, cfg.n_dir
-    edges, theta, amp_unit = _bins(cfg)
     phase = rng.uniform(0.0, 2.0 * np.pi, size=(nf, nd))
-    if cfg.jitter:
-        u = rng.uniform(0.0, 1.0, size=(nf, nd))
-    else:
-        u = np.full((nf, nd), 0.5)
-    freq = edges[:-1, None] + u * (edges[1] - edges[0])
-    amp = amp_unit * scale
+    u = rng.uniform(0.0, 1.0, size=(nf, nd)) if cfg.jitter else np.full((nf, nd), 0.5)
+    return phase, u
+
+
+def make_wave_fields(cfg: WaveConfig, depth: float, draws: list[tuple[Array, Array]],
+                     scale: float = 1.0) -> list[WaveField]:
+    """One :class:`WaveField` per :func:`draw_wave_phases` result (:func:`wave_components`,
+    row by row; the direction and amplitude arrays are shared).
+
+    Raises:
+        ConfigError: a non-positive depth.
+    """
+    h, freq, omega, k, theta, amp, phase = wave_components(cfg, depth, draws, scale)
+    return [WaveField(freq=freq[r], omega=omega[r], k=k[r], theta=theta, amp=amp,
+                      phase=phase[r], h=h, g=cfg.g) for r in range(len(draws))]
+
+
+def wave_components(cfg: WaveConfig, depth: float, draws: list[tuple[Array, Array]],
+                    scale: float = 1.0) -> tuple[float, Array, Array, Array, Array, Array, Array]:
+    """The components of the seas of several :func:`draw_wave_phases` results, computed
+    together: the same bits as one at a time (element by element, and the dispersion solved
+    row by row, :func:`solve_dispersion_rows`).
+
+    Returns:
+        ``(h, freq, omega, k, theta, amp, phase)``: the depth [m]; (R, n) frequencies [Hz],
+        angular frequencies [rad/s], wavenumbers [rad/m]; (n,) directions [rad] and amplitudes
+        [m], the same for every sea; (R, n) phases [rad]. n = n_freq * n_dir, frequency-major.
+
+    Raises:
+        ConfigError: a non-positive depth.
+    """
+    h = float(cfg.reference_depth if cfg.reference_depth is not None else depth)
+    if not h > 0.0:
+        raise ConfigError("sea.waves.reference_depth", f"water depth must be > 0 m, got {h}")
+    nf, nd, R = cfg.n_freq, cfg.n_dir, len(draws)
+    edges, theta, amp_unit = _bins(cfg)
+    phase = np.stack([d[0] for d in draws]).reshape(R, nf * nd)
+    u = np.stack([d[1] for d in draws])
+    freq = (edges[:-1, None] + u * (edges[1] - edges[0])).reshape(R, nf * nd)
     omega = 2.0 * np.pi * freq
-    k = solve_dispersion(omega, h, cfg.g)
-    th = np.broadcast_to(theta[None, :], (nf, nd))
-    return WaveField(
-        freq=freq.ravel(), omega=omega.ravel(), k=k.ravel(), theta=np.ascontiguousarray(th).ravel(),
-        amp=amp.ravel(), phase=phase.ravel(), h=h, g=cfg.g,
-    )
+    k = solve_dispersion_rows(omega, h, cfg.g)
+    th = np.ascontiguousarray(np.broadcast_to(theta[None, :], (nf, nd))).ravel()
+    return h, freq, omega, k, th, (amp_unit * scale).ravel(), phase
