@@ -31,7 +31,13 @@ from auvlab.config import StrictModel
 from auvlab.errors import ConfigError
 from auvlab.sim.sea.currents import CurrentConfig, SteadyCurrent, make_current
 from auvlab.sim.sea.kernels import pack_sea, water_velocity_batch
-from auvlab.sim.sea.waves import WaveConfig, WaveField, draw_wave_phases, wave_components
+from auvlab.sim.sea.waves import (
+    WaveConfig,
+    WaveField,
+    draw_wave_phases,
+    wave_components,
+    wave_fields,
+)
 
 __all__ = [
     "PRESETS",
@@ -164,13 +170,14 @@ def build_sea(cfg: SeaConfig, depth: float, rng: np.random.Generator | None = No
     return realise_seas(cfg, depth, [draw_sea(cfg, rng)])[0]
 
 
-def draw_sea(cfg: SeaConfig, rng: np.random.Generator | None) -> Any:
+def draw_sea(cfg: SeaConfig, rng: np.random.Generator | None) -> tuple[Array, Array] | None:
     """The random part of a sea, drawn from ``rng`` as :func:`build_sea` draws it (nothing in
     a calm sea); :func:`realise_seas` turns a list of them into seas."""
     return draw_wave_phases(cfg.waves, rng) if cfg.waves.enabled else None
 
 
-def realise_seas(cfg: SeaConfig, depth: float, draws: list[Any]) -> list[Sea]:
+def realise_seas(cfg: SeaConfig, depth: float,
+                 draws: list[tuple[Array, Array] | None]) -> list[Sea]:
     """One :class:`Sea` per :func:`draw_sea` result, computed together: each is what
     :func:`build_sea` makes from that draw, bit for bit (an environment batch resets several
     seas per step; one at a time cost ~65 us each, mostly numpy's per-call overhead)."""
@@ -181,13 +188,12 @@ def realise_seas(cfg: SeaConfig, depth: float, draws: list[Any]) -> list[Sea]:
         z = np.zeros(0)
         return [Sea(waves=None, current=current, h=h,
                     packed=pack_sea(z, z, z, z, z, z, z, z, h, cs, cb)) for _ in draws]
-    h, freq, omega, k, theta, amp, phase = wave_components(cfg.waves, h, draws, cfg.scale)
+    comps = wave_components(cfg.waves, h, draws, cfg.scale)
+    h, _, omega, k, theta, amp, phase = comps
     c, s = np.cos(theta), np.sin(theta)
     packed = pack_sea(k * c, k * s, omega, phase, amp, k, c, s, h, cs, cb)
-    g = cfg.waves.g
-    return [Sea(waves=WaveField(freq=freq[r], omega=omega[r], k=k[r], theta=theta, amp=amp,
-                                phase=phase[r], h=h, g=g),
-                current=current, h=h, packed=packed[r]) for r in range(len(draws))]
+    return [Sea(waves=w, current=current, h=h, packed=packed[r])
+            for r, w in enumerate(wave_fields(comps, cfg.waves.g))]
 
 
 def max_speed_statistic(

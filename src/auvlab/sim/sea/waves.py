@@ -52,7 +52,7 @@ __all__ = [
     "spectrum_m0",
     "make_wave_field",
     "draw_wave_phases",
-    "make_wave_fields",
+    "wave_fields",
     "wave_components",
 ]
 
@@ -378,7 +378,8 @@ def make_wave_field(
     Raises:
         ConfigError: no generator and no ``cfg.seed``, or a non-positive depth.
     """
-    return make_wave_fields(cfg, depth, [draw_wave_phases(cfg, rng)], scale)[0]
+    return wave_fields(wave_components(cfg, depth, [draw_wave_phases(cfg, rng)], scale),
+                       cfg.g)[0]
 
 
 def draw_wave_phases(cfg: WaveConfig, rng: np.random.Generator | None) -> tuple[Array, Array]:
@@ -398,17 +399,13 @@ def draw_wave_phases(cfg: WaveConfig, rng: np.random.Generator | None) -> tuple[
     return phase, u
 
 
-def make_wave_fields(cfg: WaveConfig, depth: float, draws: list[tuple[Array, Array]],
-                     scale: float = 1.0) -> list[WaveField]:
-    """One :class:`WaveField` per :func:`draw_wave_phases` result (:func:`wave_components`,
-    row by row; the direction and amplitude arrays are shared).
-
-    Raises:
-        ConfigError: a non-positive depth.
-    """
-    h, freq, omega, k, theta, amp, phase = wave_components(cfg, depth, draws, scale)
+def wave_fields(components: tuple[float, Array, Array, Array, Array, Array, Array],
+                g: float = 9.81) -> list[WaveField]:
+    """One :class:`WaveField` per row of :func:`wave_components`' result (views of its rows;
+    the direction and amplitude arrays are shared)."""
+    h, freq, omega, k, theta, amp, phase = components
     return [WaveField(freq=freq[r], omega=omega[r], k=k[r], theta=theta, amp=amp,
-                      phase=phase[r], h=h, g=cfg.g) for r in range(len(draws))]
+                      phase=phase[r], h=h, g=g) for r in range(freq.shape[0])]
 
 
 def wave_components(cfg: WaveConfig, depth: float, draws: list[tuple[Array, Array]],
