@@ -477,10 +477,8 @@ class BatchedCore:
             self.vw_obs[e * N:(e + 1) * N] = water_velocity_batch(
                 self.seas[e], np.ascontiguousarray(self.eta[e * N:(e + 1) * N, :3]), 0.0)
         if not self.sensors.adcp.noiseless:
-            # Generator.normal(0, s, (N, 3)) of each environment: 0 + s * standard normal
-            z = np.empty((rows.size, N * 3))
-            standard_normal_rows(self.rngs.take(rows), z, self._every[:rows.size])
-            self.vw_obs[vidx] += (0.0 + self.sensors.adcp.noise_std * z).reshape(-1, 3)
+            self.vw_obs[vidx] += self._adcp_noise(self.rngs.take(rows), self._every[:rows.size],
+                                                  N * 3).reshape(-1, 3)
         obs = self._observe(rows, None)
         if self.record_env is not None and self.record_env in rows:
             self._record_start()
@@ -526,18 +524,24 @@ class BatchedCore:
             ref[hv, cb.REF_N] = st.rpm_max * np.clip(dist / st.radius_m - 1.0, 0.0, 1.0)
         return ref
 
+    def _adcp_noise(self, gens: RowGenerators, active: NDArray[np.bool_], m: int) -> F64:
+        """(len(gens), m) ADCP noise: row e is ``gens[e].normal(0, noise_std, m)`` where
+        ``active``, else 0 (NumPy's ``random_normal`` is ``0 + s * standard normal`` element by
+        element, so one call of :func:`~auvlab.envs.draws.standard_normal_rows` gives it)."""
+        z = np.zeros((len(gens), m))
+        standard_normal_rows(gens, z, active)
+        return 0.0 + self.sensors.adcp.noise_std * z
+
     def _simulate(self, ref: F64, active: NDArray[np.bool_]
                   ) -> tuple[F64, NDArray[np.bool_]]:
         """Run the sub-steps in place; returns the (B, 3) ADCP-measured water velocity of the
         last sub-step (the observation's) and the (B,) vehicles whose pose is not finite."""
         B, K, N = self.n_envs * self.n_auvs, self.n_sub, self.n_auvs
-        noise = np.zeros((B, K, 3))
         adcp = self.sensors.adcp
         if not adcp.noiseless and not self.kinematic:
-            # drawn in place and scaled once: Generator.normal(0, s) is 0 + s * standard_normal
-            # element by element (NumPy's random_normal), so the numbers are the same
-            standard_normal_rows(self.rngs, noise.reshape(self.n_envs, -1), active)
-            noise *= adcp.noise_std
+            noise = self._adcp_noise(self.rngs, active, N * K * 3).reshape(B, K, 3)
+        else:
+            noise = np.zeros((B, K, 3))
         t0 = self.time_s.copy()
         if self.kinematic:
             ideal_env_substeps(self._cp, self.seas, N, self.eta, self.nu, ref, t0, self.dt, K,
@@ -545,9 +549,7 @@ class BatchedCore:
                                self.log_speed, self.log_alt)
             self.log_ua[:] = 0.0
             if not adcp.noiseless:
-                for e in np.flatnonzero(active):
-                    noise[e * N:(e + 1) * N, -1] = self.rngs[e].normal(
-                        0.0, adcp.noise_std, (N, 3))
+                noise[:, -1] = self._adcp_noise(self.rngs, active, N * 3).reshape(B, 3)
             return (self.log_vw[:, -1] + noise[:, -1],
                     ~np.logical_and.reduce(np.isfinite(self.eta), axis=1))
         # the law over lanes from a chunk's worth of vehicles on (same bits either way; a few

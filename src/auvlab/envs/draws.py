@@ -114,12 +114,10 @@ def _pcg64_next_double(typingctx, addr):  # type: ignore[no-untyped-def]
     return sig, codegen
 
 
-def _pcg64_words(bg: np.random.BitGenerator) -> tuple[int, int]:
-    """(address of a PCG64's 128-bit state and increment, its first four uint64 as one int):
-    NumPy's ``pcg64_state`` starts with a pointer to them."""
-    inner = ctypes.cast(bg.ctypes.state_address, ctypes.POINTER(ctypes.c_void_p))[0] or 0
-    w = ctypes.cast(inner, ctypes.POINTER(ctypes.c_uint64))
-    return inner, w[0] | w[1] << 64 | w[2] << 128 | w[3] << 192
+def _pcg64_inner(bg: np.random.BitGenerator) -> int:
+    """Address of a PCG64's 128-bit state and increment: NumPy's ``pcg64_state`` starts with
+    a pointer to them."""
+    return ctypes.cast(bg.ctypes.state_address, ctypes.POINTER(ctypes.c_void_p))[0] or 0
 
 
 def _pcg64_layout_ok() -> bool:
@@ -128,8 +126,11 @@ def _pcg64_layout_ok() -> bool:
     NumPy reports."""
     bg = np.random.PCG64(20261225)
     st = bg.state["state"]
-    addr, words = _pcg64_words(bg)
-    return bool(addr) and words == st["state"] | st["inc"] << 128
+    addr = _pcg64_inner(bg)
+    if not addr:
+        return False
+    w = ctypes.cast(addr, ctypes.POINTER(ctypes.c_uint64))
+    return w[0] | w[1] << 64 | w[2] << 128 | w[3] << 192 == st["state"] | st["inc"] << 128
 
 
 _PCG64_INLINE = _pcg64_layout_ok()
@@ -140,7 +141,7 @@ def _pcg64_address(bg: np.random.BitGenerator) -> int:
     (the draws then call the bit generator's ``next_double``)."""
     if type(bg) is not np.random.PCG64 or not _PCG64_INLINE:
         return 0
-    return _pcg64_words(bg)[0]
+    return _pcg64_inner(bg)
 
 
 @intrinsic

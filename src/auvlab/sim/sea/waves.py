@@ -400,7 +400,7 @@ def draw_wave_phases(cfg: WaveConfig, rng: np.random.Generator | None) -> tuple[
 
 
 def wave_fields(components: tuple[float, Array, Array, Array, Array, Array, Array],
-                g: float = 9.81) -> list[WaveField]:
+                g: float) -> list[WaveField]:
     """One :class:`WaveField` per row of :func:`wave_components`' result (views of its rows;
     the direction and amplitude arrays are shared)."""
     h, freq, omega, k, theta, amp, phase = components
